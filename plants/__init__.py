@@ -1,0 +1,1 @@
+"""The simulated world: terrain, echo sounders, occupancy grid, vehicle, carriage and navigation."""
