@@ -1,0 +1,121 @@
+"""Trace recorder: events as dicts, serialised as canonical JSON Lines, hashed with SHA-256.
+
+An event is `{"t": virtual time, "seq": sequence number, "kind": ..., **fields}`. Serialisation is
+canonical so that equal runs give byte-identical files: keys sorted, no spaces, floats as Python's
+shortest round-trip repr, and no NaN/Infinity (non-finite floats become the strings "nan", "inf",
+"-inf"). Values that are not JSON are converted by `to_jsonable` (numpy arrays and scalars, enums,
+dataclasses, tuples, sets, objects with a `to_trace()` method); anything else becomes its type name,
+never its repr (a repr may hold a memory address, which would break reproducibility).
+
+The kernel emits kinds "start", "end", "comm", "timer", "link", "poison", "deadlock"; ABCM/1 emits
+"send" and "receive"; other layers emit their own kinds (belief, commit, action, state, sample,
+fault) through `Trace.emit`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+import math
+from typing import Any, Callable, IO, Iterator
+
+import numpy as np
+
+
+def to_jsonable(value: Any) -> Any:
+    """A JSON-ready copy of `value` (see the module docstring for the conversion rules)."""
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, int):
+        return int(value)
+    if isinstance(value, float):
+        if math.isfinite(value):
+            return value
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, enum.Enum):
+        return value.name
+    if isinstance(value, np.generic):
+        return to_jsonable(value.item())
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, (set, frozenset)):
+        return sorted((to_jsonable(v) for v in value), key=repr)
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    to_trace = getattr(value, "to_trace", None)
+    if callable(to_trace):
+        return to_jsonable(to_trace())
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    return f"<{type(value).__name__}>"
+
+
+def encode_event(event: dict) -> bytes:
+    """One event as one canonical JSON line (with the trailing newline), as UTF-8 bytes."""
+    return (json.dumps(event, sort_keys=True, separators=(",", ":"), allow_nan=False,
+                       ensure_ascii=False) + "\n").encode("utf-8")
+
+
+class Trace:
+    """Records trace events in order; optionally streams each line to a binary file as it happens.
+
+    `keep=False` with a `stream` records nothing in memory (long runs); `sha256()` still covers every
+    event because the hash is updated line by line. The clock is bound by the kernel that uses this
+    trace (`Kernel(trace=...)`); before that, events are stamped t=0.0.
+    """
+
+    def __init__(self, stream: IO[bytes] | None = None, keep: bool = True):
+        self.events: list[dict] = []
+        self._keep = keep
+        self._stream = stream
+        self._hash = hashlib.sha256()
+        self._seq = 0
+        self.clock: Callable[[], float] = lambda: 0.0
+
+    def emit(self, kind: str, **fields: Any) -> dict:
+        """Record an event of `kind` at the bound clock's time; fields are converted by `to_jsonable`."""
+        return self.record(self.clock(), kind, fields)
+
+    def record(self, t: float, kind: str, fields: dict) -> dict:
+        """Record an event at an explicit virtual time `t` (the kernel's fast entry point)."""
+        event = {k: to_jsonable(v) for k, v in fields.items()}
+        event["t"] = to_jsonable(float(t))
+        event["seq"] = self._seq
+        event["kind"] = kind
+        self._seq += 1
+        line = encode_event(event)
+        self._hash.update(line)
+        if self._stream is not None:
+            self._stream.write(line)
+        if self._keep:
+            self.events.append(event)
+        return event
+
+    def __len__(self) -> int:
+        return self._seq
+
+    def __iter__(self) -> Iterator[dict]:
+        return iter(self.events)
+
+    def of_kind(self, *kinds: str) -> list[dict]:
+        """The kept events whose kind is one of `kinds`, in order."""
+        return [e for e in self.events if e["kind"] in kinds]
+
+    def to_jsonl_bytes(self) -> bytes:
+        """Every kept event as canonical JSON Lines (requires keep=True)."""
+        if not self._keep:
+            raise ValueError("this trace was created with keep=False; its lines went only to the stream")
+        return b"".join(encode_event(e) for e in self.events)
+
+    def sha256(self) -> str:
+        """Hex SHA-256 of exactly the JSON Lines bytes of every event recorded so far."""
+        return self._hash.hexdigest()
+
+    def write_jsonl(self, path: str) -> None:
+        """Write the kept events to `path` as JSON Lines."""
+        with open(path, "wb") as f:
+            f.write(self.to_jsonl_bytes())
