@@ -224,6 +224,7 @@ class Kernel:
         self._halt: _HaltRequest | None = None
         self._trace = trace
         self.current: Process | None = None
+        self.started = False
         if trace is not None:
             trace.clock = lambda: self.now
         if network is not None:
@@ -346,6 +347,7 @@ class Kernel:
         wake, cpu_wake, cpu_release = self._wake, self._cpu_wake, self._cpu_release
         slow_command = self._slow_command
         self._halt = None
+        self.started = True
         while True:
             if not ready:
                 if not heap:

@@ -1,0 +1,336 @@
+"""ABCM/1 messaging between agents (the paper's §2.1.3, §3.5 and Fig. 2).
+
+Each agent is a control module (the interpreter's process, written by the caller) plus a *mail box*:
+a high-priority daemon process on the agent's processor that buffers incoming messages and sends
+outgoing ones, so agents talk asynchronously although every channel is a synchronous rendezvous.
+The control module talks to its own mail box over memory channels through an `AgentPort`:
+
+    msg    = yield from port.send("mapper", INFORM, ("altitude", 3.2))            # past: send, go on
+    reply  = yield from port.ask("mapper", REQUEST, "search", timeout=0.05)       # now: wait; TIMEOUT
+    future = yield from port.ask_later("mapper", REQUEST, "search")               # future: go on
+    done   = yield from future.ready()            # has the reply arrived?  (non-blocking)
+    reply  = yield from future.result(timeout=0.1)   # read it (wait at most 0.1 s; TIMEOUT)
+    msgs   = yield from port.take_all()           # everything buffered: express first, then in order
+    yield from port.send("pilot", INFORM, x, express=True)    # express: ahead of ordinary messages
+    yield from port.reply(msg, INFORM, result)    # answer a now/future message
+
+Outgoing messages wait in the sender's mail box, one FIFO queue per receiver (express messages in a
+second queue served first); one courier process per receiver writes them, one at a time, on the
+channel to the receiver's mail box — routed over the links when the two agents are on different
+processors (a memory channel with no link cost when they share one). So order is preserved between
+each pair of agents, and a slow link to one agent does not hold up messages to another.
+
+A reply (a message whose `reply_to` names a now/future message) is kept for the waiting handle, not
+put in the inbox; a reply that arrives after a now-type ask timed out goes to the inbox as an
+ordinary message. All agents must be added (`MessageBus.agent`) before the kernel first runs.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections import deque
+from dataclasses import dataclass, replace
+from typing import Any, Generator
+
+from .channels import Input, Timeout, alt
+from .errors import RuntimeModelError
+from .kernel import Kernel
+from .links import payload_bytes
+from .processors import HIGH
+
+MESSAGE_HEADER_BYTES = 16   # sender, receiver, performative+mode+express, message id: four words
+
+
+class Performative(str, enum.Enum):
+    """What a message does (AGENT0 / the paper's §5): inform a fact, request or unrequest an action."""
+
+    INFORM = "INFORM"
+    REQUEST = "REQUEST"
+    UNREQUEST = "UNREQUEST"
+    REFRAIN = "REFRAIN"
+
+
+class Mode(str, enum.Enum):
+    """ABCM/1 message-passing type of a send."""
+
+    PAST = "past"      # send and go on
+    NOW = "now"        # send and wait for the reply (with a timeout)
+    FUTURE = "future"  # send, go on, read the reply later through a Future
+
+
+INFORM, REQUEST, UNREQUEST, REFRAIN = (Performative.INFORM, Performative.REQUEST,
+                                       Performative.UNREQUEST, Performative.REFRAIN)
+
+
+class _Timeout:
+    """The result of a now-type ask (or Future.result) whose reply did not come in time."""
+
+    _instance = None
+
+    def __new__(cls) -> "_Timeout":
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __repr__(self) -> str:
+        return "TIMEOUT"
+
+    def __bool__(self) -> bool:
+        return False
+
+
+TIMEOUT = _Timeout()
+
+
+@dataclass(frozen=True)
+class Message:
+    """An inter-agent message. `msg_id` is "<sender>:<n>", unique per run; `reply_to` is the id of
+    the message this one answers; `sent_at` is the virtual send time."""
+
+    sender: str
+    receiver: str
+    performative: Performative
+    content: Any
+    mode: Mode = Mode.PAST
+    express: bool = False
+    msg_id: str = ""
+    reply_to: str | None = None
+    sent_at: float = 0.0
+
+    @property
+    def payload_bytes(self) -> int:
+        """Wire size: a 16-byte header plus the size estimate of the content (links.payload_bytes)."""
+        return MESSAGE_HEADER_BYTES + payload_bytes(self.content)
+
+    def to_trace(self) -> dict:
+        return {"id": self.msg_id, "from": self.sender, "to": self.receiver,
+                "performative": self.performative.value, "content": self.content,
+                "mode": self.mode.value, "express": self.express, "reply_to": self.reply_to}
+
+
+class Future:
+    """The handle of a future-type message: ask whether its reply has arrived, read it later."""
+
+    def __init__(self, port: "AgentPort", message: Message):
+        self.port = port
+        self.message = message
+        self._reply: Message | None = None
+
+    def ready(self) -> Generator[Any, Any, bool]:
+        """`yield from f.ready()`: True once the reply is in the mail box (does not wait)."""
+        if self._reply is None:
+            yield self.port._ctl.write(("poll", self.message.msg_id))
+            self._reply = yield self.port._resp.read()
+        return self._reply is not None
+
+    def result(self, timeout: float | None = None) -> Generator[Any, Any, Message | _Timeout]:
+        """`yield from f.result(timeout)`: the reply, waiting at most `timeout` s (None: forever);
+        TIMEOUT if it has not come by then (the future stays valid)."""
+        if self._reply is None:
+            deadline = None if timeout is None else self.port.kernel.now + timeout
+            yield self.port._ctl.write(("await", self.message.msg_id, deadline, False))
+            reply = yield self.port._resp.read()
+            if reply is TIMEOUT:
+                return TIMEOUT
+            self._reply = reply
+        return self._reply
+
+
+class AgentPort:
+    """The control module's side of an agent's mail box. All methods are generators: `yield from`."""
+
+    def __init__(self, bus: "MessageBus", name: str, processor: str | None):
+        self.bus = bus
+        self.kernel = bus.kernel
+        self.name = name
+        self.processor = processor
+        self._ctl = self.kernel.channel(f"{name}.ctl")
+        self._resp = self.kernel.channel(f"{name}.resp")
+        self._count = 0
+
+    def _message(self, receiver: str, performative: Performative, content: Any, mode: Mode,
+                 express: bool, reply_to: str | None) -> Message:
+        if receiver not in self.bus.ports:
+            raise RuntimeModelError(f"agent {self.name!r} sends to unknown agent {receiver!r} "
+                                    f"(agents: {', '.join(sorted(self.bus.ports))})")
+        self.bus.check_route(self.name, receiver)
+        self._count += 1
+        return Message(self.name, receiver, Performative(performative), content, mode, express,
+                       f"{self.name}:{self._count}", reply_to, self.kernel.now)
+
+    def _post(self, msg: Message) -> Generator:
+        self.bus.messages_sent += 1
+        if self.kernel.trace is not None:
+            self.kernel.trace.emit("send", msg=msg)
+        yield self._ctl.write(("send", msg))
+
+    def send(self, receiver: str, performative: Performative, content: Any, *,
+             express: bool = False) -> Generator[Any, Any, Message]:
+        """Past type: hand the message to the mail box and go on. Returns the sent Message."""
+        msg = self._message(receiver, performative, content, Mode.PAST, express, None)
+        yield from self._post(msg)
+        return msg
+
+    def ask(self, receiver: str, performative: Performative, content: Any, timeout: float, *,
+            express: bool = False) -> Generator[Any, Any, Message | _Timeout]:
+        """Now type: send, then wait for the reply at most `timeout` s; the reply or TIMEOUT.
+        A reply arriving after the timeout lands in the inbox as an ordinary message."""
+        msg = self._message(receiver, performative, content, Mode.NOW, express, None)
+        yield from self._post(msg)
+        yield self._ctl.write(("await", msg.msg_id, self.kernel.now + timeout, True))
+        return (yield self._resp.read())
+
+    def ask_later(self, receiver: str, performative: Performative, content: Any, *,
+                  express: bool = False) -> Generator[Any, Any, Future]:
+        """Future type: send and go on; the returned Future gives the reply later."""
+        msg = self._message(receiver, performative, content, Mode.FUTURE, express, None)
+        yield from self._post(msg)
+        return Future(self, msg)
+
+    def reply(self, to: Message, performative: Performative, content: Any, *,
+              express: bool = False) -> Generator[Any, Any, Message]:
+        """Send `content` back to `to.sender` as the answer to `to` (past type)."""
+        msg = self._message(to.sender, performative, content, Mode.PAST, express, to.msg_id)
+        yield from self._post(msg)
+        return msg
+
+    def take_all(self) -> Generator[Any, Any, list[Message]]:
+        """Every buffered incoming message, express ones first, each group in arrival order."""
+        yield self._ctl.write(("take",))
+        return (yield self._resp.read())
+
+
+class MessageBus:
+    """Creates agents' mail boxes and the channels between them on one kernel.
+
+    `agent(name)` places the mail box on the agent's processor (from the kernel's network placement,
+    or `processor=`) and returns its AgentPort; spawn the control module yourself on
+    `port.processor`.
+    """
+
+    def __init__(self, kernel: Kernel):
+        self.kernel = kernel
+        self.ports: dict[str, AgentPort] = {}
+        self.messages_sent = 0
+        self._incoming: dict[str, list] = {}
+        self._outgoing: dict[str, dict[str, tuple]] = {}
+        self._routes_ok: set[tuple[str, str]] = set()
+
+    def agent(self, name: str, processor: str | None = None) -> AgentPort:
+        """Register agent `name`, create its mail box process and its channels to every other agent."""
+        if name in self.ports:
+            raise RuntimeModelError(f"agent {name!r} is already on the bus")
+        if self.kernel.started:
+            raise RuntimeModelError(f"agent {name!r} added after the kernel started running; "
+                                    f"add every agent before the first Kernel.run")
+        net = self.kernel.network
+        if processor is None and net is not None and name in net.placement:
+            processor = net.placement[name]
+        port = AgentPort(self, name, processor)
+        self.ports[name] = port
+        self._incoming[name] = []
+        self._outgoing[name] = {}
+        for other in list(self.ports):
+            if other != name:
+                self._connect(other, name)
+                self._connect(name, other)
+        self.kernel.spawn(self._mailbox(port), name=f"{name}.mailbox", processor=processor,
+                          priority=HIGH, daemon=True)
+        return port
+
+    def check_route(self, a: str, b: str) -> None:
+        """Raise NoRouteError if agents `a` and `b` cannot reach each other over the links."""
+        if (a, b) in self._routes_ok:
+            return
+        pa, pb = self.ports[a].processor, self.ports[b].processor
+        if self.kernel.network is not None and pa is not None and pb is not None:
+            self.kernel.network.route(pa, pb)
+        self._routes_ok.add((a, b))
+
+    def _connect(self, sender: str, receiver: str) -> None:
+        """Channel sender → receiver's mail box, and the courier on the sender's side that writes it.
+        Pairs with no route get no channel; sending between them raises NoRouteError."""
+        src, dst = self.ports[sender].processor, self.ports[receiver].processor
+        try:
+            wire = self.kernel.channel(f"{sender}->{receiver}", src=src, dst=dst)
+        except RuntimeModelError:
+            return
+        ready = self.kernel.channel(f"{sender}->{receiver}.ready")
+        give = self.kernel.channel(f"{sender}->{receiver}.give")
+        self._incoming[receiver].append(wire)
+        self._outgoing[sender][receiver] = (ready, give, deque(), deque())  # ready, give, express, ordinary
+        self.kernel.spawn(_courier(ready, give, wire), name=f"{sender}->{receiver}.courier",
+                          processor=src, priority=HIGH, daemon=True)
+
+    def _mailbox(self, port: AgentPort) -> Generator:
+        """The mail box of Fig. 2: buffer incoming messages, queue outgoing ones, answer the control module."""
+        kernel, trace = self.kernel, self.kernel.trace
+        ctl, resp = port._ctl, port._resp
+        incoming = self._incoming[port.name]
+        outgoing = self._outgoing[port.name]
+        express_in: deque[Message] = deque()
+        ordinary_in: deque[Message] = deque()
+        expected: set[str] = set()            # ids of now/future messages whose replies are held
+        replies: dict[str, Message] = {}
+        waiting: tuple[str, float | None, bool] | None = None   # (id, deadline, drop on timeout)
+
+        def deliver(msg: Message) -> None:
+            if trace is not None:
+                trace.emit("receive", msg=msg)
+            if msg.reply_to is not None and msg.reply_to in expected:
+                expected.discard(msg.reply_to)
+                replies[msg.reply_to] = msg
+            else:
+                (express_in if msg.express else ordinary_in).append(msg)
+
+        while True:
+            dests = list(outgoing.items())
+            guards = [Input(ctl)]
+            guards += [Input(ch) for ch in incoming]
+            guards += [Input(q[0], when=bool(q[2] or q[3])) for _, q in dests]
+            deadline = waiting[1] if waiting is not None else None
+            guards.append(Timeout(deadline if deadline is not None else 0.0, when=deadline is not None))
+            i, value = yield alt(*guards)
+            if i == 0:
+                request = value
+                if request[0] == "send":
+                    msg = request[1]
+                    if msg.mode is not Mode.PAST:
+                        expected.add(msg.msg_id)
+                    if msg.receiver == port.name:
+                        deliver(msg)
+                    else:
+                        queues = outgoing[msg.receiver]
+                        (queues[2] if msg.express else queues[3]).append(msg)
+                elif request[0] == "take":
+                    batch = list(express_in) + list(ordinary_in)
+                    express_in.clear()
+                    ordinary_in.clear()
+                    yield resp.write(batch)
+                elif request[0] == "poll":
+                    yield resp.write(replies.pop(request[1], None))
+                else:   # ("await", id, deadline, drop_on_timeout)
+                    waiting = (request[1], request[2], request[3])
+            elif i <= len(incoming):
+                deliver(value)
+            elif i < len(guards) - 1:
+                _, (_, give, express_out, ordinary_out) = dests[i - 1 - len(incoming)]
+                yield give.write(express_out.popleft() if express_out else ordinary_out.popleft())
+            if waiting is not None:
+                msg_id, deadline, drop = waiting
+                if msg_id in replies:
+                    waiting = None
+                    yield resp.write(replies.pop(msg_id))
+                elif deadline is not None and kernel.now >= deadline:
+                    waiting = None
+                    if drop:
+                        expected.discard(msg_id)
+                    yield resp.write(TIMEOUT)
+
+
+def _courier(ready: Any, give: Any, wire: Any) -> Generator:
+    """Ask the mail box for the next message to one receiver and write it on the wire (blocking)."""
+    while True:
+        yield ready.write(None)
+        msg = yield give.read()
+        yield wire.write(msg)
