@@ -1,0 +1,532 @@
+"""The checker: what a parsed program must also satisfy before it can run.
+
+Errors: undefined agents, actions and macros; wrong arities and literal argument types; unbound
+variables; duplicate definitions; recursive macros; bad periods and timeouts; arithmetic on
+non-numbers. Warnings: ELSE alternatives that can never be reached, duplicated alternatives and
+rules, primitive actions no capability rule allows, declarations never used, requests the receiving
+agent has no rule for.
+
+Agents are checked together: an agent may name any agent defined in the checked set, or one its
+file declares with `extern agent NAME`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import fields, is_dataclass
+from pathlib import Path
+from typing import Iterable, Iterator, Sequence
+
+from . import ast
+from .diagnostics import Diagnostic, DiagnosticError, diagnostic, sort_key
+from .parser import parse_file
+
+PARAM_TYPES = ("number", "symbol", "string", "term")
+"""The types a parameter may be declared with; untyped parameters accept any term."""
+
+_TIME_UNITS = (None, "s", "ms")
+
+
+def check_files(paths: Sequence[str | Path]) -> tuple[list[ast.Program], list[Diagnostic]]:
+    """Parse and check the files together; all diagnostics of all files, in file and line order.
+
+    Returns the programs that parsed (checked or not) and the diagnostics. Never raises for bad input.
+    """
+    programs: list[ast.Program] = []
+    by_file: dict[str, list[Diagnostic]] = {str(p): [] for p in paths}
+    unparsed_agents: set[str] = set()
+    for path in paths:
+        try:
+            programs.append(parse_file(path))
+        except DiagnosticError as exc:
+            by_file[str(path)].extend(exc.diagnostics)
+            unparsed_agents |= _agent_names_by_scan(path)
+    for d in check_programs(programs, assumed_agents=unparsed_agents):
+        by_file.setdefault(d.path, []).append(d)
+    ordered = [d for diags in by_file.values() for d in sorted(diags, key=sort_key)]
+    return programs, ordered
+
+
+def check_programs(programs: Sequence[ast.Program],
+                   assumed_agents: Iterable[str] = ()) -> list[Diagnostic]:
+    """Check parsed programs together. `assumed_agents` are taken as defined (files that failed to parse)."""
+    out: list[Diagnostic] = []
+    agents: dict[str, tuple[ast.Agent, ast.Program]] = {}
+    for program in programs:
+        if not program.agents:
+            span = ast.Span(program.path, 1, 1, 1, 2)
+            out.append(diagnostic("error", "no agent defined: a program needs `agent NAME period T`",
+                                  span, program.lines))
+        for agent in program.agents:
+            if agent.name in agents:
+                first, first_program = agents[agent.name]
+                out.append(diagnostic(
+                    "error", f"agent '{agent.name}' is defined twice", agent.name_span, program.lines,
+                    [diagnostic("note", "first defined here", first.name_span, first_program.lines)]))
+            else:
+                agents[agent.name] = (agent, program)
+    defined = {name: agent for name, (agent, _) in agents.items()}
+    for program in programs:
+        known = set(defined) | set(assumed_agents) | {e.name for e in program.externs}
+        for agent in program.agents:
+            checker = _AgentChecker(agent, program, known, defined)
+            try:
+                checker.run()
+            except RecursionError:
+                checker.error("program too deeply nested to check", agent.name_span)
+            out.extend(checker.diagnostics)
+    return out
+
+
+def load_programs(paths: Sequence[str | Path]) -> list[ast.Program]:
+    """Parse and check the files; the programs if there is no error, else `DiagnosticError`."""
+    programs, diagnostics = check_files(paths)
+    if any(d.is_error for d in diagnostics):
+        raise DiagnosticError(diagnostics)
+    return programs
+
+
+def _agent_names_by_scan(path: str | Path) -> set[str]:
+    """Agent names in a file that did not parse, so that others naming them get no extra errors."""
+    try:
+        text = Path(path).read_bytes().decode("utf-8", errors="replace")
+    except OSError:
+        return set()
+    return set(re.findall(r"\bagent[ \t]+([A-Za-z_][\w.&]*)", text))
+
+
+# --------------------------------------------------------------------------- tree helpers
+
+
+def _subnodes(node) -> Iterator:
+    for f in fields(node):
+        if f.name in ("span", "name_span"):
+            continue
+        value = getattr(node, f.name)
+        if isinstance(value, tuple):
+            yield from (v for v in value if is_dataclass(v))
+        elif is_dataclass(value):
+            yield value
+
+
+def _walk(node) -> Iterator:
+    """The node and everything below it."""
+    if node is None:
+        return
+    yield node
+    for child in _subnodes(node):
+        yield from _walk(child)
+
+
+def _vars(node) -> list[ast.Var]:
+    return [n for n in _walk(node) if isinstance(n, ast.Var)]
+
+
+def _binders(cond) -> set[str]:
+    """Variables a condition binds when it holds: those of its positive patterns."""
+    if isinstance(cond, (ast.Belief, ast.Commitment, ast.Capable)):
+        return {v.name for v in _vars(cond)}
+    if isinstance(cond, ast.And):
+        return set().union(*(_binders(c) for c in cond.items))
+    if isinstance(cond, ast.Or):
+        sets = [_binders(c) for c in cond.items]
+        return set.intersection(*sets) if sets else set()
+    return set()
+
+
+def show(node) -> str:
+    """A short readable spelling of a term or action, for messages."""
+    if isinstance(node, ast.Call):
+        return node.name + (f"({', '.join(show(a) for a in node.args)})" if node.args else "")
+    if isinstance(node, (ast.Symbol, ast.BeliefRef)):
+        return node.name
+    if isinstance(node, ast.Var):
+        return "?" + node.name
+    if isinstance(node, ast.Number):
+        return f"{node.value:g}"
+    if isinstance(node, ast.String):
+        return repr(node.value)
+    if isinstance(node, ast.Bool):
+        return "true" if node.value else "false"
+    if isinstance(node, ast.Compound):
+        return f"{node.functor}({', '.join(show(a) for a in node.args)})"
+    if isinstance(node, ast.Send):
+        return f"{node.kind}({show(node.to)}, {show(node.content)})"
+    if isinstance(node, ast.Refrain):
+        return f"REFRAIN({show(node.action)})"
+    return {ast.Choice: "(… OR …)", ast.Else: "(… ELSE …)", ast.Seq: "(… THEN …)"}.get(
+        type(node), "…")
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
+# ------------------------------------------------------------------------------ one agent
+
+
+class _AgentChecker:
+    """Checks one agent; collects diagnostics in `self.diagnostics`."""
+
+    def __init__(self, agent: ast.Agent, program: ast.Program, known_agents: set[str],
+                 defined_agents: dict[str, ast.Agent]):
+        self.agent = agent
+        self.lines = program.lines
+        self.known_agents = known_agents
+        self.defined_agents = defined_agents
+        self.diagnostics: list[Diagnostic] = []
+        self.actions: dict[str, ast.ActionDecl] = {}
+        self.macros: dict[str, ast.Macro] = {}
+        self.used: set[str] = set()          # actions and macros referenced by executable code
+        self.executed_primitives: dict[str, ast.Call] = {}
+        self.refrained: set[str] = set()
+
+    # -- reporting
+
+    def error(self, message: str, span: ast.Span, notes=()) -> None:
+        self.diagnostics.append(diagnostic("error", message, span, self.lines, notes))
+
+    def warning(self, message: str, span: ast.Span) -> None:
+        self.diagnostics.append(diagnostic("warning", message, span, self.lines))
+
+    def note(self, message: str, span: ast.Span) -> Diagnostic:
+        return diagnostic("note", message, span, self.lines)
+
+    # -- the passes
+
+    def run(self) -> None:
+        a = self.agent
+        self._period()
+        self._definitions()
+        self.refrained = {n.action.name for n in _walk(a) if isinstance(n, ast.Refrain)
+                          and isinstance(n.action, ast.Call)}
+        self._beliefs()
+        for c in a.commitments:
+            self._agent_ref(c.agent, set(), "an initial commitment")
+            self._action(c.action, set(), "initial commitments cannot have variables")
+        self._duplicates(a.capabilities, "capability rule")
+        for rule in a.capabilities:
+            self._capability(rule)
+        self._duplicates(a.rules, "commitment rule")
+        for rule in a.rules:
+            self._commit_rule(rule)
+        for m in a.macros:
+            params = {p.name for p in m.params}
+            self._action(m.body, params, f"it is not a parameter of macro '{m.name}'")
+        self._macro_cycles()
+        self._never_capable()
+        self._unused()
+
+    def _period(self) -> None:
+        period = self.agent.period
+        if period.unit not in _TIME_UNITS:
+            self.error(f"the period is a time: write it in s or ms, not {period.unit}", period.span)
+        elif period.value <= 0:
+            self.error("the period must be greater than zero", period.span)
+
+    def _definitions(self) -> None:
+        for decl in list(self.agent.actions) + list(self.agent.macros):
+            kind = "action" if isinstance(decl, ast.ActionDecl) else "macro"
+            first = self.actions.get(decl.name) or self.macros.get(decl.name)
+            if first is not None:
+                first_kind = "action" if isinstance(first, ast.ActionDecl) else "macro"
+                what = f"{kind} '{decl.name}' is defined twice" if kind == first_kind else \
+                    f"{kind} '{decl.name}' has the name of a {first_kind}"
+                self.error(what, decl.name_span, [self.note("first defined here", first.name_span)])
+                continue
+            (self.actions if kind == "action" else self.macros)[decl.name] = decl
+            seen: dict[str, ast.Param] = {}
+            for p in decl.params:
+                if p.name in seen:
+                    self.error(f"parameter '{p.name}' appears twice in '{decl.name}'", p.span)
+                seen[p.name] = p
+                if p.type is not None and p.type not in PARAM_TYPES:
+                    self.error(f"unknown parameter type '{p.type}'; use one of "
+                               f"{', '.join(PARAM_TYPES)}", p.span)
+
+    def _beliefs(self) -> None:
+        seen: dict[tuple, ast.Belief] = {}
+        for b in self.agent.beliefs:
+            for v in _vars(b):
+                self.error(f"initial beliefs are facts: variable ?{v.name} has no value here",
+                           v.span)
+            for ref in (n for n in _walk(b) if isinstance(n, ast.BeliefRef)):
+                self.error(f"an initial belief cannot use the value of belief '{ref.name}'",
+                           ref.span)
+            if b.time is not None and not isinstance(b.time, ast.Number):
+                self.error("the time of a belief must be a number", b.time.span)
+            self._fact(b.fact)
+            self._terms(b)
+            key = (b.fact, b.time)
+            if key in seen:
+                self.error(f"belief about '{show(b.fact)}' is given twice", b.span,
+                           [self.note("first given here", seen[key].span)])
+            else:
+                seen[key] = b
+
+    def _fact(self, fact) -> None:
+        if not isinstance(fact, (ast.Symbol, ast.Compound, ast.Var)):
+            self.error(f"a fact is a name or name(args), not '{show(fact)}'", fact.span)
+
+    def _duplicates(self, items: Sequence, what: str) -> None:
+        seen: dict = {}
+        for item in items:
+            if item in seen:
+                self.warning(f"duplicate {what} (the same as line {seen[item].span.line}) "
+                             "has no effect", item.span)
+            else:
+                seen[item] = item
+
+    def _capability(self, rule: ast.CapabilityRule) -> None:
+        target = rule.action
+        bound = {v.name for v in _vars(target)}
+        if isinstance(target, ast.Call):
+            self._call(target, bound, "")
+        elif isinstance(target, (ast.Send, ast.Refrain, ast.Choice, ast.Else, ast.Seq)):
+            self.error("CAN(...) names an action or macro (communicative actions are always "
+                       "capable)", target.span)
+        for name in rule.variables:
+            if name not in bound:
+                self.warning(f"quantified variable '{name}' does not appear in CAN(...)", rule.span)
+        if rule.condition is not None:
+            self._condition(rule.condition, bound | _binders(rule.condition))
+
+    def _commit_rule(self, rule: ast.CommitRule) -> None:
+        bound: set[str] = set()
+        if rule.message is not None:
+            msg = rule.message
+            self._agent_ref(msg.sender, {v.name for v in _vars(msg.sender)}, "a message pattern")
+            if msg.kind == "INFORM":
+                self._fact(msg.content)
+            self._terms(msg)
+            bound = {v.name for v in _vars(msg)}
+        if rule.condition is not None:
+            bound = bound | _binders(rule.condition)
+            self._condition(rule.condition, bound)
+        for c in rule.commitments:
+            self._agent_ref(c.agent, bound, "a commitment")
+            self._action(c.action, bound,
+                         "bind it in the message pattern or in a belief of the condition")
+
+    # -- conditions
+
+    def _condition(self, cond, bound: set[str]) -> None:
+        if isinstance(cond, ast.And):
+            inner = bound | _binders(cond)
+            for item in cond.items:
+                self._condition(item, inner)
+        elif isinstance(cond, (ast.Or, ast.Not)):
+            for item in (cond.items if isinstance(cond, ast.Or) else (cond.item,)):
+                self._condition(item, bound | _binders(item))
+        elif isinstance(cond, ast.Compare):
+            for v in _vars(cond):
+                if v.name not in bound:
+                    self.error(f"unbound variable ?{v.name}: bind it in a belief pattern "
+                               f"(B(fact, ?{v.name})) of this condition", v.span)
+            self._terms(cond)
+        elif isinstance(cond, ast.Belief):
+            self._fact(cond.fact)
+            self._terms(cond)
+        elif isinstance(cond, ast.Commitment):
+            self._agent_ref(cond.agent, bound, "a condition")
+            self._action(cond.action, bound, "", reference=False)
+        elif isinstance(cond, ast.Capable):
+            self._action(cond.action, bound, "", reference=False)
+
+    # -- actions
+
+    def _action(self, action, bound: set[str], hint: str, reference: bool = True) -> None:
+        """Check an action; `reference` marks it as executable (for the unused/capable warnings)."""
+        if isinstance(action, ast.Call):
+            self._call(action, bound, hint, reference)
+        elif isinstance(action, ast.Var):
+            self._bound(action, bound, hint)
+        elif isinstance(action, ast.Refrain):
+            self._action(action.action, bound, hint, reference=False)
+        elif isinstance(action, ast.Send):
+            self._send(action, bound, hint)
+        elif isinstance(action, (ast.Choice, ast.Else)):
+            for alt in action.alternatives:
+                self._action(alt, bound, hint, reference)
+            self._alternatives(action)
+        elif isinstance(action, ast.Seq):
+            for step in action.steps:
+                self._action(step, bound, hint, reference)
+
+    def _bound(self, var: ast.Var, bound: set[str], hint: str) -> None:
+        if var.name not in bound:
+            self.error(f"unbound variable ?{var.name}" + (f": {hint}" if hint else ""), var.span)
+
+    def _call(self, call: ast.Call, bound: set[str], hint: str, reference: bool = True) -> None:
+        decl = self.actions.get(call.name) or self.macros.get(call.name)
+        if decl is None:
+            names = list(self.actions) + list(self.macros)
+            close = difflib.get_close_matches(call.name, names, n=1, cutoff=0.8)
+            suggestion = f"; did you mean '{close[0]}'?" if close else \
+                "; declare it with `action NAME(...)` or define it with `macro NAME: ...`"
+            self.error(f"undefined action or macro '{call.name}'{suggestion}", call.span)
+        else:
+            if reference:
+                self.used.add(call.name)
+                if isinstance(decl, ast.ActionDecl):
+                    self.executed_primitives.setdefault(call.name, call)
+            if len(call.args) != len(decl.params):
+                names = ", ".join(p.name for p in decl.params)
+                self.error(f"'{call.name}' takes {_plural(len(decl.params), 'argument')}"
+                           + (f" ({names})" if names else "") + f", given {len(call.args)}",
+                           call.span)
+            else:
+                for arg, param in zip(call.args, decl.params):
+                    self._argument_type(arg, param, call.name)
+        for arg in call.args:
+            for v in _vars(arg):
+                self._bound(v, bound, hint)
+            self._terms(arg)
+
+    def _argument_type(self, arg, param: ast.Param, name: str) -> None:
+        literal = {ast.Number: "number", ast.String: "string", ast.Symbol: "symbol"}.get(type(arg))
+        if param.type in (None, "term") or literal is None:
+            return
+        if literal != param.type:
+            self.error(f"parameter '{param.name}' of '{name}' is a {param.type}, given the "
+                       f"{literal} {show(arg)}", arg.span)
+
+    def _send(self, send: ast.Send, bound: set[str], hint: str) -> None:
+        self._agent_ref(send.to, bound, "a message")
+        for part in (send.content, send.value, send.timeout):
+            if part is None:
+                continue
+            for v in _vars(part):
+                self._bound(v, bound, hint)
+        if send.kind == "INFORM":
+            self._fact(send.content)
+        self._terms(send)
+        if send.timeout is not None:
+            t = send.timeout
+            if isinstance(t, ast.Number) and (t.unit not in _TIME_UNITS or t.value <= 0):
+                self.error("a timeout is a time greater than zero, in s or ms", t.span)
+        if send.kind != "INFORM" and isinstance(send.to, ast.Symbol) and \
+                isinstance(send.content, ast.Call):
+            receiver = self.defined_agents.get(send.to.name)
+            if receiver is not None and not _has_rule_for(receiver, send.kind, self.agent.name,
+                                                          send.content):
+                self.warning(f"agent '{receiver.name}' has no commitment rule for "
+                             f"{send.kind} {show(send.content)} from '{self.agent.name}': "
+                             "it will be ignored", send.span)
+
+    def _agent_ref(self, ref, bound: set[str], where: str) -> None:
+        if isinstance(ref, ast.Var):
+            self._bound(ref, bound, "")
+        elif isinstance(ref, ast.Symbol):
+            if ref.name not in self.known_agents:
+                close = difflib.get_close_matches(ref.name, sorted(self.known_agents), n=1, cutoff=0.75)
+                hint = f"did you mean '{close[0]}'? " if close else ""
+                self.error(f"undefined agent '{ref.name}' in {where}; {hint}define it in a checked "
+                           f"file or declare it with `extern agent {ref.name}`", ref.span)
+        else:
+            self.error(f"expected an agent name in {where}, not '{show(ref)}'", ref.span)
+
+    def _terms(self, node) -> None:
+        """Arithmetic is on numbers only: reject strings, truth values and structures in it."""
+        for n in _walk(node):
+            operands = (n.left, n.right) if isinstance(n, (ast.BinOp, ast.Compare)) else \
+                (n.operand,) if isinstance(n, ast.Neg) else ()
+            for operand in operands:
+                if isinstance(operand, (ast.String, ast.Bool, ast.Compound)):
+                    self.error(f"cannot compute with '{show(operand)}': arithmetic and comparisons "
+                               "take numbers", operand.span)
+
+    # -- ELSE / OR alternatives
+
+    def _alternatives(self, node) -> None:
+        seen: dict = {}
+        for alt in node.alternatives:
+            if alt in seen:
+                first = seen[alt]
+                self.warning(f"duplicate alternative '{show(alt)}' (already at line "
+                             f"{first.span.line}:{first.span.col}) can never be chosen", alt.span)
+            else:
+                seen[alt] = alt
+        if isinstance(node, ast.Else):
+            for i, alt in enumerate(node.alternatives[:-1]):
+                if self._always_capable(alt, set()):
+                    rest = node.alternatives[i + 1]
+                    self.warning(f"unreachable: '{show(alt)}' is always capable, so the ELSE "
+                                 "alternatives after it never run", rest.span)
+                    break
+
+    def _always_capable(self, action, seen: set[str]) -> bool:
+        """True when `action` is capable whatever the mental state (so an ELSE after it is dead)."""
+        if isinstance(action, (ast.Send, ast.Refrain)):
+            return True
+        if isinstance(action, (ast.Choice, ast.Else)):
+            return any(self._always_capable(a, seen) for a in action.alternatives)
+        if isinstance(action, ast.Seq):
+            return self._always_capable(action.steps[0], seen)
+        if not isinstance(action, ast.Call) or action.name in self.refrained:
+            return False
+        unconditional = any(r.condition is None and r.action == action
+                            for r in self.agent.capabilities)
+        if unconditional:
+            return True
+        macro = self.macros.get(action.name)
+        if macro is None or macro.params or action.name in seen:
+            return False
+        return self._always_capable(macro.body, seen | {action.name})
+
+    # -- whole-agent properties
+
+    def _macro_cycles(self) -> None:
+        calls = {name: [n.name for n in _walk(m.body) if isinstance(n, ast.Call)
+                        and n.name in self.macros]
+                 for name, m in self.macros.items()}
+        reported: set[str] = set()
+        for start in self.macros:
+            # Depth-first search with an explicit stack: (macro, path to it).
+            stack = [(start, [start])]
+            visited: set[str] = set()
+            while stack:
+                name, path = stack.pop()
+                for callee in calls.get(name, []):
+                    if callee == start and start not in reported:
+                        reported.update(path)
+                        cycle = " → ".join(path + [start])
+                        self.error(f"macro '{start}' expands into itself ({cycle}); a macro cannot "
+                                   "call itself", self.macros[start].name_span)
+                    elif callee not in visited:
+                        visited.add(callee)
+                        stack.append((callee, path + [callee]))
+
+    def _never_capable(self) -> None:
+        rules = self.agent.capabilities
+        if any(isinstance(r.action, ast.Var) for r in rules):
+            return  # a quantified rule may make any action capable
+        allowed = {r.action.name for r in rules if isinstance(r.action, ast.Call)}
+        for name, call in self.executed_primitives.items():
+            if name not in allowed:
+                self.warning(f"no capability rule allows '{name}', so it never runs; add "
+                             f"CAN({name}) under capabilities:", call.span)
+
+    def _unused(self) -> None:
+        for decl in list(self.actions.values()) + list(self.macros.values()):
+            if decl.name not in self.used:
+                kind = "action" if isinstance(decl, ast.ActionDecl) else "macro"
+                self.warning(f"{kind} '{decl.name}' is never used", decl.name_span)
+
+
+def _has_rule_for(receiver: ast.Agent, kind: str, sender: str, content: ast.Call) -> bool:
+    """Whether some commitment rule of `receiver` can match this request from `sender`."""
+    for rule in receiver.rules:
+        msg = rule.message
+        if msg is None or msg.kind != kind:
+            continue
+        if isinstance(msg.sender, ast.Symbol) and msg.sender.name != sender:
+            continue
+        pattern = msg.content
+        if isinstance(pattern, ast.Var):
+            return True
+        if isinstance(pattern, ast.Call) and pattern.name == content.name and \
+                len(pattern.args) == len(content.args):
+            return True
+    return False
