@@ -1,0 +1,7 @@
+"""`python -m aop` is the `aop` command."""
+
+import sys
+
+from aop.cli import main
+
+sys.exit(main())
