@@ -490,6 +490,10 @@ class Kernel:
             cpu = proc.cpu
             if cpu is None:
                 self._push(now + d, _WAKE, proc, None)
+            elif proc.priority == LOW and cpu.queues[HIGH]:
+                # a high-priority process is waiting for this CPU: the burst starts after it
+                cpu.queues[LOW].appendleft((proc, _Control("resume", d)))
+                self._cpu_release(cpu)
             else:
                 cpu.busy_s += d
                 cpu.compute_end = now + d
@@ -519,6 +523,7 @@ class Kernel:
         if ctl.kind == "rescan":
             cmd = proc.alt
             self._alt_withdraw(proc)
+            proc.alt_start -= 1   # a rescan is the same ALT: it keeps its rotating start guard
             return self._alt(proc, cmd)
         raise AssertionError(f"unexpected control {ctl.kind}")
 
