@@ -157,7 +157,8 @@ class Builder:
 
     def error(self, path: KeyPath, message: str) -> object:
         """Record a problem about the key at `path`; returns INVALID for convenience."""
-        if any(path[:len(o)] == o for o in self.override_paths):
+        # a path under an override, or a table an override created on the way to its key
+        if any(path[:len(o)] == o or o[:len(path)] == path for o in self.override_paths if path):
             self.problems.append(Problem(OVERRIDE_SOURCE, 0, format_key_path(path), message))
         else:
             self.problems.append(Problem(self.source, line_of(self.lines, path), format_key_path(path), message))
