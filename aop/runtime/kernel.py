@@ -186,6 +186,10 @@ class RunResult:
         return self
 
 
+class _HaltSignal(Exception):
+    """Raised inside the loop by a halt() command to leave Kernel.run at once."""
+
+
 @dataclass
 class _HaltRequest:
     process: str
@@ -342,7 +346,8 @@ class Kernel:
         to continue.
         """
         ready, heap = self._ready, self._heap
-        popleft, append, heappop = ready.popleft, ready.append, heapq.heappop
+        popleft, append, heappop, heappush = ready.popleft, ready.append, heapq.heappop, heapq.heappush
+        seq = self._seq
         rng, trace = self._rng, self._trace
         wake, cpu_wake, cpu_release = self._wake, self._cpu_wake, self._cpu_release
         slow_command = self._slow_command
@@ -359,13 +364,16 @@ class Kernel:
                 self.now = t
                 while heap and heap[0][0] == t:
                     _, _, kind, target, value, token = heappop(heap)
-                    if kind == _GRANT:
-                        if token == target.token:
-                            append((target, value))
-                    elif kind == _TIMER:
+                    if kind == _TIMER:
                         if trace is not None:
                             trace.record(t, "timer", {"proc": target.name})
-                        wake(target, value)
+                        if target.cpu is None:
+                            append((target, value))
+                        else:
+                            cpu_wake(target.cpu, target, value)
+                    elif kind == _GRANT:
+                        if token == target.token:
+                            append((target, value))
                     elif kind == _CALL:
                         target(value)
                     elif kind == _ALT_TIMER:
@@ -437,20 +445,26 @@ class Kernel:
                         if proc.cpu is not None:
                             cpu_release(proc.cpu)
                         break
+                    elif cls is Delay:
+                        if cmd.seconds <= 0:
+                            cmd = proc.send(None)
+                            continue
+                        heappush(heap, (self.now + cmd.seconds, next(seq), _TIMER, proc, None, 0))
+                        if proc.cpu is not None:
+                            cpu_release(proc.cpu)
+                        break
                     else:
                         cmd = slow_command(proc, cmd)
             except StopIteration as stop:
                 self._finish(proc, "done", stop.value)
             except ChannelPoisoned as exc:
                 self._finish(proc, "poisoned", None, exc)
+            except _HaltSignal:
+                halt, self._halt = self._halt, None
+                return RunResult(StopReason.STOPPED, self.now, stopped_by=halt.process, message=halt.reason)
             except Exception as exc:
                 self._finish(proc, "failed", None, exc)
                 raise ProcessFailed(proc.name, self.now, exc) from exc
-            finally:
-                self.current = None
-            if self._halt is not None:
-                halt, self._halt = self._halt, None
-                return RunResult(StopReason.STOPPED, self.now, stopped_by=halt.process, message=halt.reason)
         # nothing can run and no event is pending
         if any(not p.daemon for p in self._live):
             report = self._deadlock_report()
@@ -512,7 +526,7 @@ class Kernel:
             self._halt = _HaltRequest(proc.name, cmd.reason)
             proc.waiting = cmd
             self._ready.appendleft((proc, None))   # it keeps its CPU and resumes first next run
-            return None
+            raise _HaltSignal
         raise RuntimeModelError(f"process {proc.name!r} yielded {cmd!r}, which is not a kernel command "
                                 f"(use ch.read(), ch.write(v), alt(...), after(t), delay(d), compute(...), "
                                 f"par(...), join(p), halt())")
