@@ -431,6 +431,7 @@ def test_unknown_bundled_name_lists_the_bundled_names():
 def test_docs_describe_every_key():
     """docs/scenarios.md documents every key of every section (a new key must be documented)."""
     import dataclasses
+    import re
 
     from aop.scenario import schema
     from aop.scenario.validation import toml_fields
@@ -439,7 +440,9 @@ def test_docs_describe_every_key():
                 schema.TerrainSection, schema.SonarSection, schema.SteerableBeam, schema.NavigationSection,
                 schema.GuidanceSection, schema.MapperSection, schema.AgentSpec, schema.NetworkSection,
                 schema.ProcessorSpec, schema.FaultSpec]
-    missing = [f"{cls.__name__}.{f.name}" for cls in sections for f in toml_fields(cls)
-               if f"`{f.name}`" not in docs]
+    def documented(name: str) -> bool:  # as a key `name` or as a table header [a.name] / [[name]]
+        return f"`{name}`" in docs or re.search(rf"\[\[?([a-z_]+\.)*{name}(\.NAME)?\]", docs) is not None
+
+    missing = [f"{cls.__name__}.{f.name}" for cls in sections for f in toml_fields(cls) if not documented(f.name)]
     assert not missing
     assert all(dataclasses.is_dataclass(cls) for cls in sections)
