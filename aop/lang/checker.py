@@ -146,11 +146,15 @@ def show(node) -> str:
     if isinstance(node, ast.Number):
         return f"{node.value:g}"
     if isinstance(node, ast.String):
-        return repr(node.value)
+        return f'"{node.value}"'
     if isinstance(node, ast.Bool):
         return "true" if node.value else "false"
     if isinstance(node, ast.Compound):
         return f"{node.functor}({', '.join(show(a) for a in node.args)})"
+    if isinstance(node, ast.BinOp):
+        return f"{show(node.left)} {node.op} {show(node.right)}"
+    if isinstance(node, ast.Neg):
+        return f"-{show(node.operand)}"
     if isinstance(node, ast.Send):
         return f"{node.kind}({show(node.to)}, {show(node.content)})"
     if isinstance(node, ast.Refrain):
@@ -362,7 +366,7 @@ class _AgentChecker:
         decl = self.actions.get(call.name) or self.macros.get(call.name)
         if decl is None:
             names = list(self.actions) + list(self.macros)
-            close = difflib.get_close_matches(call.name, names, n=1, cutoff=0.8)
+            close = difflib.get_close_matches(call.name, names, n=1, cutoff=0.7)
             suggestion = f"; did you mean '{close[0]}'?" if close else \
                 "; declare it with `action NAME(...)` or define it with `macro NAME: ...`"
             self.error(f"undefined action or macro '{call.name}'{suggestion}", call.span)
@@ -386,7 +390,7 @@ class _AgentChecker:
 
     def _argument_type(self, arg, param: ast.Param, name: str) -> None:
         literal = {ast.Number: "number", ast.String: "string", ast.Symbol: "symbol"}.get(type(arg))
-        if param.type in (None, "term") or literal is None:
+        if param.type not in ("number", "string", "symbol") or literal is None:
             return
         if literal != param.type:
             self.error(f"parameter '{param.name}' of '{name}' is a {param.type}, given the "
@@ -434,7 +438,7 @@ class _AgentChecker:
                 (n.operand,) if isinstance(n, ast.Neg) else ()
             for operand in operands:
                 if isinstance(operand, (ast.String, ast.Bool, ast.Compound)):
-                    self.error(f"cannot compute with '{show(operand)}': arithmetic and comparisons "
+                    self.error(f"cannot compute with {show(operand)}: arithmetic and comparisons "
                                "take numbers", operand.span)
 
     # -- ELSE / OR alternatives
