@@ -35,14 +35,13 @@ MapperMode = Literal["ideal", "logodds"]
 
 # Beam directions in degrees from the body z axis (down, 0°) toward the x axis (forward, 90°); 180° is
 # up. "sim" is Fig. 3's four echo sounders. The tank configurations are section 7's: 1 = forward,
-# downward and upward; 2 = forward, downward and one at 45° between them; 3 = our reading of the
-# paper's third configuration: configuration 2 with the forward sounder on a motor (test 8 repeats
-# test 7 "with fixed beam directions" on configuration 2).
+# downward and upward; 2 = forward, downward and one at 45° between them; 3 = the forward sounder on
+# a motor (Photo 1) and the downward one, as in the sonar model (plants/sonar.py, `tank_array`).
 SONAR_CONFIGS: Mapping[str, tuple[float, ...]] = MappingProxyType({
     "sim": (0.0, 30.0, 60.0, 90.0),
     "tank1": (0.0, 90.0, 180.0),
     "tank2": (0.0, 45.0, 90.0),
-    "tank3": (0.0, 45.0, 90.0),
+    "tank3": (0.0, 90.0),
 })
 STEERABLE_CONFIGS = frozenset({"tank3"})
 
@@ -120,7 +119,7 @@ class TerrainSection:
 
     generator: TerrainGenerator | None = option(None, doc="Terrain generator", what="terrain generator")
     seed: int | None = option(None, doc="Generator seed (none: derived from the scenario seed)", ge=0)
-    params: Mapping[str, Param] = _params("Generator parameters (length_m, ...)")
+    params: Mapping[str, Param] = _params("Generator parameters, by the generator's argument names (length, ...)")
     csv: Path | None = option(None, doc="Terrain CSV file `x,depth`, relative to the scenario file",
                               must_exist=True)
 
@@ -144,8 +143,8 @@ class SteerableBeam:
 
     beam_deg: float = option(90.0, doc="Nominal direction of the steered beam (one of the beams)", unit="deg")
     rate_deg_s: float = option(20.0, doc="Motor rate limit", unit="deg/s", gt=0)
-    min_deg: float = option(90.0, doc="Smallest direction the motor can reach", unit="deg", ge=-180, le=180)
-    max_deg: float = option(160.0, doc="Largest direction the motor can reach", unit="deg", ge=-180, le=180)
+    min_deg: float = option(0.0, doc="Smallest direction the motor can reach", unit="deg", ge=-180, le=180)
+    max_deg: float = option(180.0, doc="Largest direction the motor can reach", unit="deg", ge=-180, le=180)
 
     @classmethod
     def invariants(cls, values: Mapping[str, object]) -> Iterable[tuple[KeyPath, str]]:
@@ -168,7 +167,7 @@ class SonarSection:
                                                   ge=-180, le=180, min_items=1)
     max_range_m: float = option(50.0, doc="Maximum measurable range (section 4.3)", unit="m", gt=0)
     half_width_deg: float = option(5.0, doc="Beam half width sigma_phi of eq. 20", unit="deg", gt=0, lt=90)
-    noise_std_m: float = option(0.02, doc="Standard deviation of the range noise", unit="m", ge=0)
+    noise_std_m: float = option(0.05, doc="Standard deviation of the range noise", unit="m", ge=0)
     dropout_prob: float = option(0.0, doc="Probability that an echo is missed regardless of geometry", ge=0, le=1)
     period_s: float = option(0.1, doc="Ping interval", unit="s", gt=0)
     steerable: SteerableBeam | None = option(None, doc="Steerable beam (default for tank3; else none)")
