@@ -60,7 +60,7 @@ def _params(doc: str):
 class VehicleParams:
     """`[plant.vehicle]`: the Pteroa-150 vertical-plane model (section 4)."""
 
-    surge_speed_m_s: float = option(1.0, doc="Constant forward (surge) speed U of eq. 14", unit="m/s", gt=0)
+    surge_speed_m_s: float = option(1.5, doc="Constant forward (surge) speed U of eq. 14", unit="m/s", gt=0)
     autopilot_period_s: float = option(0.1, doc="Sampling interval of the discrete elevator law, eq. 19",
                                        unit="s", gt=0)
     params: Mapping[str, Param] = _params("Further model parameters (hydrodynamic coefficients, gains)")
