@@ -87,7 +87,7 @@ def _excerpt(line: str, span: Span) -> list[str]:
     prefix = ""
     if len(line) > _MAX_SHOWN:
         lo = max(0, start - _CONTEXT)
-        hi = min(len(line), max(end, start + 1) + _CONTEXT)
+        hi = min(len(line), lo + _MAX_SHOWN)
         end = min(end, hi)
         prefix = "…" if lo > 0 else ""
         suffix = "…" if hi < len(line) else ""

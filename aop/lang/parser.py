@@ -59,6 +59,7 @@ class AstBuilder(Transformer):
         super().__init__(visit_tokens=False)
         self.path = "<string>"
         self.lines: list[str] = []
+        self.keywords: frozenset[str] = frozenset()
 
     # -- spans and children
 
@@ -81,6 +82,16 @@ class AstBuilder(Transformer):
         """The children that carry meaning: nodes, parts and meaningful tokens."""
         return [c for c in children if not isinstance(c, Token) or c.type in _MEANINGFUL]
 
+    def _name(self, token: Token) -> str:
+        """A name as the program means it: without the spaces the paper puts after its dots.
+
+        Keywords are reserved even where the contextual lexer would let them pass as names.
+        """
+        if token.value in self.keywords:
+            raise self._error(f"'{token.value}' is a keyword and cannot be used as a name",
+                              self._token_span(token))
+        return "".join(token.value.split())
+
     def _error(self, message: str, span: ast.Span) -> DiagnosticError:
         return DiagnosticError([diagnostic("error", message, span, self.lines)])
 
@@ -91,7 +102,7 @@ class AstBuilder(Transformer):
 
     def extern_decl(self, c):
         names = [t for t in c if isinstance(t, Token) and t.type == "NAME"]
-        return _Part("externs", [ast.ExternAgent(_name(t), self._token_span(t)) for t in names],
+        return _Part("externs", [ast.ExternAgent(self._name(t), self._token_span(t)) for t in names],
                      self._span(c))
 
     def agent(self, c):
@@ -106,7 +117,7 @@ class AstBuilder(Transformer):
                 actions.append(item)
             else:
                 macros.append(item)
-        return ast.Agent(_name(name), self.number([period]), tuple(groups["beliefs"]),
+        return ast.Agent(self._name(name), self.number([period]), tuple(groups["beliefs"]),
                          tuple(groups["commitments"]), tuple(groups["capabilities"]),
                          tuple(groups["rules"]), tuple(actions), tuple(macros),
                          self._span(c), self._token_span(name))
@@ -151,7 +162,7 @@ class AstBuilder(Transformer):
         return ast.CapabilityRule((), None, c[0].value, self._span(c))
 
     def forall(self, c):
-        names = [_name(t) for t in c if isinstance(t, Token) and t.type == "NAME"]
+        names = [self._name(t) for t in c if isinstance(t, Token) and t.type == "NAME"]
         return _Part("forall", names, self._span(c))
 
     def can_target(self, c):
@@ -208,20 +219,20 @@ class AstBuilder(Transformer):
     def action_decl(self, c):
         n = self._nodes(c)
         params = n[1].value if len(n) > 1 else ()
-        return ast.ActionDecl(_name(n[0]), tuple(params), self._span(c), self._token_span(n[0]))
+        return ast.ActionDecl(self._name(n[0]), tuple(params), self._span(c), self._token_span(n[0]))
 
     def macro(self, c):
         n = self._nodes(c)
         params = n[1].value if len(n) > 2 else ()
-        return ast.Macro(_name(n[0]), tuple(params), n[-1], self._span(c), self._token_span(n[0]))
+        return ast.Macro(self._name(n[0]), tuple(params), n[-1], self._span(c), self._token_span(n[0]))
 
     def params(self, c):
         return _Part("params", self._nodes(c), self._span(c))
 
     def param(self, c):
         names = [t for t in c if isinstance(t, Token) and t.type == "NAME"]
-        kind = _name(names[1]) if len(names) > 1 else None
-        return ast.Param(_name(names[0]), kind, self._span(c))
+        kind = self._name(names[1]) if len(names) > 1 else None
+        return ast.Param(self._name(names[0]), kind, self._span(c))
 
     def seq(self, c):
         return ast.Seq(tuple(self._nodes(c)), self._span(c))
@@ -243,7 +254,7 @@ class AstBuilder(Transformer):
 
     def call(self, c):
         n = self._nodes(c)
-        return ast.Call(_name(n[0]), tuple(n[1:]), self._span(c))
+        return ast.Call(self._name(n[0]), tuple(n[1:]), self._span(c))
 
     def _send(self, kind: str, c):
         n = self._nodes(c)
@@ -275,7 +286,7 @@ class AstBuilder(Transformer):
 
     def future_mode(self, c):
         name = next(t for t in c if isinstance(t, Token) and t.type == "NAME")
-        return _Part("mode", ("future", None, _name(name), self._express(c)), self._span(c))
+        return _Part("mode", ("future", None, self._name(name), self._express(c)), self._span(c))
 
     def express_mode(self, c):
         return _Part("mode", ("past", None, None, True), self._span(c))
@@ -344,19 +355,17 @@ class AstBuilder(Transformer):
         return ast.Bool(False, self._token_span(c[0]))
 
     def symbol(self, c):
-        return ast.Symbol(_name(c[0]), self._token_span(c[0]))
+        return ast.Symbol(self._name(c[0]), self._token_span(c[0]))
 
     def compound(self, c):
         n = self._nodes(c)
-        return ast.Compound(_name(n[0]), tuple(n[1:]), self._span(c))
+        return ast.Compound(self._name(n[0]), tuple(n[1:]), self._span(c))
 
     def paren_term(self, c):
         return c[1]
 
 
-def _name(token: Token) -> str:
-    """A name as the program means it: without the spaces the paper puts after its dots."""
-    return "".join(token.value.split())
+
 
 
 def _numeric(term):
@@ -393,6 +402,10 @@ class _Parser:
                          transformer=self.builder, maybe_placeholders=False)
         self.lock = threading.Lock()
         self.terminals = {t.name: t for t in self.lark.terminals}
+        name = re.compile(self.terminals["NAME"].pattern.value)
+        self.builder.keywords = frozenset(
+            t.pattern.value for t in self.lark.terminals
+            if t.pattern.type == "str" and name.fullmatch(t.pattern.value))
 
     def parse(self, text: str, path: str, lines: list[str]) -> list:
         with self.lock:
@@ -421,6 +434,7 @@ def parse_source(text: str, path: str = "<string>") -> ast.Program:
     if nul >= 0:
         span = _offset_span(text, nul, path)
         raise DiagnosticError([diagnostic("error", "NUL byte in source text", span, lines)])
+    _check_parentheses(text, path, lines)
     parser = _parser()
     try:
         items = parser.parse(text, path, lines)
@@ -564,6 +578,24 @@ def _check_depth(agents: list[ast.Agent], lines: list[str]) -> None:
                 "error", f"nesting too deep (more than {MAX_DEPTH} levels): split this expression",
                 node.span, lines)])
         stack.extend((child, depth + 1) for child in _children(node))
+
+
+_SKIPPED_OR_PAREN = re.compile(r'"(?:[^"\\\n]|\\.)*"|#[^\n]*|--[^\n]*|[()]')
+
+
+def _check_parentheses(text: str, path: str, lines: list[str]) -> None:
+    """Reject more than MAX_DEPTH nested parentheses before parsing, at the first one too deep."""
+    depth = 0
+    for match in _SKIPPED_OR_PAREN.finditer(text):
+        token = match.group()
+        if token == "(":
+            depth += 1
+            if depth > MAX_DEPTH:
+                span = _offset_span(text, match.start(), path)
+                raise DiagnosticError([diagnostic(
+                    "error", f"nesting too deep (more than {MAX_DEPTH} parentheses)", span, lines)])
+        elif token == ")":
+            depth = max(depth - 1, 0)
 
 
 def _bind_agent(agent: ast.Agent) -> ast.Agent:
