@@ -168,6 +168,22 @@ class OccupancyGrid:
             return np.array([0.5, 0.0, 1.0])[self._data]
         return 1.0 / (1.0 + np.exp(-self._data.astype(float)))
 
+    def set_state(self, x: np.ndarray | float, z: np.ndarray | float, state: int) -> None:
+        """Force the cells holding the world points to `state` (points off the grid are ignored).
+
+        For seeding a map with known terrain and for constructing test maps; in log-odds mode the
+        cells get the clamp value of that state (0 for UNKNOWN).
+        """
+        if state not in STATE_NAMES:
+            raise ValueError(f"state must be UNKNOWN, FREE or OCCUPIED, got {state!r}")
+        row, col = self.cell_of(x, z)
+        on = (row >= 0) & (row < self.n) & (col >= 0) & (col < self.n)
+        if self.mode == "ideal":
+            value = state
+        else:
+            value = {UNKNOWN: 0.0, FREE: self.log_odds.minimum, OCCUPIED: self.log_odds.maximum}[state]
+        self._data[row[on], col[on]] = value
+
     def clear(self) -> None:
         """Forget everything: every cell UNKNOWN."""
         self._data[...] = 0
