@@ -115,8 +115,7 @@ def _cast_chunk(origins: np.ndarray, directions: np.ndarray, segments: np.ndarra
     t = np.where(hit, t, np.inf)
     nearest = np.argmin(t, axis=2)  # (V, R)
     distances = np.take_along_axis(t, nearest[..., None], axis=2)[..., 0]
-    index = np.take_along_axis(candidates[:, None, :].repeat(t.shape[1], axis=1),
-                               nearest[..., None], axis=2)[..., 0]
+    index = np.take_along_axis(candidates, nearest, axis=1)  # candidate slot → segment index
     index = np.where(np.isfinite(distances), index, -1)
     return distances, index
 

@@ -185,7 +185,8 @@ def test_window_search_reports_free_space_over_the_obstacle():
     grid.set_state(np.full(above.sum(), 3.05), z[above], FREE)
     result = grid.window_search((1.0, 15.5))
     assert result.free_over
-    assert result.free_above_m == pytest.approx(result.z - (15.5 - 4.95) + 0.0, abs=0.11)
+    # The window's top row is 49 rows above the origin's (z 10.65); the post top is at 12.15.
+    assert result.free_above_m == pytest.approx(1.5)
     # A clearance check higher than the window: still FREE up to the grid's top.
     assert grid.window_search((1.0, 15.5), clearance_cells=100).free_over
     # One unknown cell in the checked column breaks it.
