@@ -1,0 +1,391 @@
+"""The guidance laws of the paper's section 4 (de Barros, Maeda, Miyajima 1995), as pure functions.
+
+Conventions (the world's): x forward, z depth **positive downwards** (m); pitch θ **nose up**
+positive (rad). A transducer's mount angle a is measured from the body z axis toward body x (Fig. 3:
+0 straight down, π/2 forward). In body coordinates (x forward, z toward the belly) the echo of beam i
+lies at (x_i, z_i) = R_i (sin a_i, cos a_i) — eq. 2 with a_i = (i − 1)·30°, generalised to any angle
+(the tank's 45° beam).
+
+Every angle these laws return is **nose-up positive**: a positive slope b_i is a bed rising ahead of
+the body x axis, a positive Δθ turns the nose up.
+
+Eq. 3 reading. The paper writes θref = θ0 + θ + Δθ. Every Δθ the paper builds (b1 = σ0 of eqs. 4
+and 10, the slopes of eq. 1, the lead of eq. 18, eq. 5) is measured from the **body** axes, so Δθ is
+the pitch change relative to the present attitude, and θ + Δθ is the absolute pitch that points the
+vehicle where the law wants it: the command is absolute, not an integrator. In eq. 6 the paper writes
+b23 = θ + max{b2, b3} — θ + b converts the body slope to a world slope, which makes sense only when
+k·b1 is compared in the same frame (θ + k·b1); the θ then cancels from the max and we use
+Δθ = max{k·b1, max{b2, b3}} inside eq. 3. Adding θ twice (eq. 6 literally inside eq. 3) would feed
+back 2θ into θref and, with the autopilot's static gain of ≈ 0.9, make the pitch loop diverge
+(`literal_eq6_pitch_loop_gain`).
+
+Eq. 9 sign. With z positive downwards a target above the vehicle has Z_target < Z_G, so σ_abs of
+eq. 9 is negative where the nose must go up; `los_pitch` returns −σ_abs, the nose-up pitch of the line
+of sight.
+
+Eqs. 16–17 are garbled in the paper's text ("2b = b_F + u", "σΓ = K_P σ0 + K_D σ"); we reconstruct
+them as velocity pursuit with a lead term: Δθ = σ_F + α (16), σ_F = K_P·σ0 + K_D·σ (17).
+
+The parameters that the paper does not give (λ, k, K_P, K_D) are derived from the closed loop
+guidance + autopilot + vehicle (`pursuit_loop_matrix`, `minimum_stable_preview`); docs/guidance.md
+shows the numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from aop.plants.autopilot import AutopilotGains
+from aop.plants.vehicle import VehicleParams, linear_model, zoh_discretise
+
+ForwardSlope = Literal["margin", "terrain"]
+
+
+# ------------------------------------------------------------------------------------ parameters
+
+@dataclass(frozen=True)
+class GuidanceParams:
+    """Constants of the laws (metres, radians). Use `simulation()` or `tank()` for the paper's cases.
+
+    z0: required altitude (eqs. 4, 12). preview: λ of eqs. 4 and 11. k_below: k of eq. 8 (used when
+    b1 ≥ 0, i.e. below z0). kp, kd: K_P, K_D of eq. 17. lim_factor: lim_i = lim_factor · z0 / cos a_i
+    (eq. 18's beam limits, unless `lims` gives them per intermediate beam). survey_range: the forward
+    range below which a detection is input 1 of Fig. 7 (the sonar's maximum range in simulation).
+    collision_range: eq. 5's and inputs 3 and 5's limit. forward_slope: eq. 5's b4 — "margin" z0/R4
+    (the pursuit variant) or "terrain" R1/R4. pitch_limit: |θref| bound (ours). trim_pitch: θ0 of
+    eq. 3. max_speed: the carriage's transversal speed limit (§7).
+    """
+
+    z0: float
+    preview: float
+    k_below: float
+    kp: float
+    kd: float
+    survey_range: float
+    collision_range: float
+    lim_factor: float = 1.5
+    lims: tuple[float, ...] | None = None
+    forward_slope: ForwardSlope = "margin"
+    pitch_limit: float = math.radians(30.0)
+    trim_pitch: float = 0.0
+    max_speed: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("z0", "preview", "survey_range", "collision_range", "lim_factor", "pitch_limit",
+                     "max_speed"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if self.k_below < 1:
+            raise ValueError("eq. 8 needs k >= 1")
+        if self.collision_range > self.survey_range:
+            raise ValueError("collision_range must not exceed survey_range")
+        if self.forward_slope not in ("margin", "terrain"):
+            raise ValueError("forward_slope must be 'margin' or 'terrain'")
+
+    def beam_limits(self, angles: np.ndarray) -> np.ndarray:
+        """lim_i of eq. 18 for beams at body angles `angles` (rad): given, or lim_factor·z0/cos a_i."""
+        angles = np.asarray(angles, dtype=float)
+        if self.lims is not None:
+            return np.broadcast_to(np.asarray(self.lims, dtype=float), angles.shape)
+        return self.lim_factor * self.z0 / np.cos(angles)
+
+
+# Derived in docs/guidance.md from the linearised guidance + autopilot + vehicle loop
+# (`minimum_stable_preview`; U = 1 m/s, the bundled simulations' speed; guidance every 0.4 s,
+# autopilot every 0.1 s). The binding bound is the first-version law's (no slope damping):
+# λ_min = 5.34 m; velocity pursuit with K_D ≥ 0.5 is stable from 1.7 m. We take λ = 10 m (1.87 λ_min),
+# k = 1.5 so that λ / k = 6.7 m stays 1.25 λ_min, K_P = 1 (λ already carries σ0's gain) and K_D = 0.6,
+# the value that minimises the loop's spectral radius at λ = 10 m.
+SIM_PREVIEW_MIN = 5.34
+SIM_PREVIEW = 10.0
+SIM_K_BELOW = 1.5
+SIM_KD = 0.6
+
+
+def simulation(**overrides) -> GuidanceParams:
+    """The simulation's parameters (§4.3): 50 m sonar, inputs 3 and 5 at 25 m, z0 = 10 m (ours)."""
+    values = dict(z0=10.0, preview=SIM_PREVIEW, k_below=SIM_K_BELOW, kp=1.0, kd=SIM_KD,
+                  survey_range=50.0, collision_range=25.0)
+    values.update(overrides)
+    return GuidanceParams(**values)
+
+
+def tank(survey_range: float = 5.0, collision_range: float = 3.0, **overrides) -> GuidanceParams:
+    """The tank's parameters (§7): z0 = 3 m, survey 5 m (or 13 m), collision 3 m (or 5 m).
+
+    λ = 1.5 · z0 · U / v_max = 3 m: the carriage's sampled loop is stable for any λ above a few
+    centimetres, so what bounds λ is the speed limit — an altitude error of z0 stays in the linear
+    (unsaturated) range of `carriage_speed` with a margin of 1.5 (docs/guidance.md).
+    """
+    values = dict(z0=3.0, preview=1.5 * 3.0 * 0.2 / 0.3, k_below=SIM_K_BELOW, kp=1.0, kd=SIM_KD,
+                  survey_range=survey_range, collision_range=collision_range,
+                  pitch_limit=math.atan(0.3 / 0.2))
+    values.update(overrides)
+    return GuidanceParams(**values)
+
+
+# --------------------------------------------------------------------------------- eqs. 1, 2, 15
+
+def beam_points(ranges: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 2: body-frame (x_i, z_i) = R_i (sin a_i, cos a_i) of each echo (m; angles rad)."""
+    ranges = np.asarray(ranges, dtype=float)
+    angles = np.asarray(angles, dtype=float)
+    return ranges * np.sin(angles), ranges * np.cos(angles)
+
+
+def adjacent_slopes(ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Eq. 1: b_i = −atan((z_i − z_{i−1}) / (x_i − x_{i−1})) for i = 2..n (rad, nose-up positive).
+
+    `ranges`, `angles` (…, n) in fan order (down first). Returns (…, n − 1): slope i − 1 joins the
+    echoes of beams i − 1 and i. A flat bed under a level body gives 0; a bed rising ahead, > 0.
+    """
+    x, z = beam_points(ranges, angles)
+    return -np.arctan2(np.diff(z, axis=-1), np.diff(x, axis=-1))
+
+
+def slopes_from_below(r1: float | np.ndarray, ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Eq. 15 generalised: b'_i = −atan((z_i − R1) / x_i), the slope from the echo straight below
+    (the z axis's intersection with the bed) to beam i's echo (rad, nose-up positive)."""
+    x, z = beam_points(ranges, angles)
+    return -np.arctan2(z - np.asarray(r1, dtype=float)[..., None], x)
+
+
+# ---------------------------------------------------------------------------- eqs. 4, 5, 10–14
+
+def altitude_los(r1: float, z0: float, preview: float) -> float:
+    """Eqs. 4 and 10–12: b1 = σ0 = atan((z0 − R1) / λ) — nose up when lower than z0 (rad)."""
+    return math.atan2(z0 - r1, preview)
+
+
+def forward_override(r1: float, r4: float, z0: float, slope: ForwardSlope = "margin") -> float:
+    """Eq. 5: Δθ = atan(b4) with b4 = z0 / R4 ("margin") or R1 / R4 ("terrain") (rad)."""
+    b4 = (z0 if slope == "margin" else r1) / max(r4, 1e-6)
+    return math.atan(b4)
+
+
+def angle_of_attack(depth_rate: float, speed: float, theta: float) -> float:
+    """Eq. 14: α = Ż/U + θ with Ż the depth rate (positive diving): the flight-path angle is −Ż/U
+    (climb positive), so α = θ − γ is the nose's angle above the velocity (rad)."""
+    return depth_rate / speed + theta
+
+
+def lead_term(b2: float, b3p: float, r2: float, r3: float, lim2: float, lim3: float) -> float:
+    """Eq. 18: σ = b2, b'3, their mean, or 0, by which of R2 ≤ lim2 and R3 ≤ lim3 hold."""
+    near2, near3 = r2 <= lim2, r3 <= lim3
+    if near2 and near3:
+        return 0.5 * (b2 + b3p)
+    if near2:
+        return b2
+    if near3:
+        return b3p
+    return 0.0
+
+
+# ----------------------------------------------------------------------------- the two TF laws
+
+@dataclass(frozen=True)
+class Fan:
+    """The beams the laws use, in fan order: the downward beam first, the forward beam last, the
+    intermediate ones between (angles in rad, 0 ≤ a ≤ π/2). `ranges` are the measured slant ranges
+    (m; the maximum range where there was no echo), `forward_echo` whether the forward beam returned."""
+
+    ranges: np.ndarray
+    angles: np.ndarray
+    forward_echo: bool = True
+
+    def __post_init__(self) -> None:
+        ranges = np.asarray(self.ranges, dtype=float).reshape(-1)
+        angles = np.asarray(self.angles, dtype=float).reshape(-1)
+        if ranges.size < 2 or ranges.size != angles.size:
+            raise ValueError("a fan needs at least the downward and the forward beam")
+        object.__setattr__(self, "ranges", ranges)
+        object.__setattr__(self, "angles", angles)
+
+    @property
+    def r1(self) -> float:
+        """The downward range R1."""
+        return float(self.ranges[0])
+
+    @property
+    def forward(self) -> float:
+        """The forward range (R4 in simulation)."""
+        return float(self.ranges[-1])
+
+    @property
+    def middle(self) -> tuple[np.ndarray, np.ndarray]:
+        """(ranges, angles) of the intermediate beams."""
+        return self.ranges[1:-1], self.angles[1:-1]
+
+
+@dataclass(frozen=True)
+class LawOutput:
+    """One evaluation of a law: Δθ (rad, relative to the body) and the terms it came from."""
+
+    delta: float
+    sigma0: float
+    slope: float
+    alpha: float
+    override: bool
+
+
+def forward_blocked(fan: Fan, params: GuidanceParams) -> bool:
+    """Eq. 5's condition: a forward echo nearer than the collision limit (R4 < limit)."""
+    return fan.forward_echo and fan.forward < params.collision_range
+
+
+def first_version(fan: Fan, params: GuidanceParams) -> LawOutput:
+    """§4.1, eqs. 4–8: the first terrain-following law; Δθ relative to the body (rad).
+
+    b1 (eq. 4); the slopes b_i (eq. 1) of the beams ahead are used only when their echo's z
+    projection is below z0 (the restrictive criterion); then Δθ = max{k b1, max b_i} (eqs. 6–7, with
+    the frames reconciled as in the module doc) with k = k_below if b1 ≥ 0 else 1 (eq. 8); else
+    Δθ = b1. R4 < limit overrides with eq. 5.
+    """
+    b1 = altitude_los(fan.r1, params.z0, params.preview)
+    if forward_blocked(fan, params):
+        return LawOutput(forward_override(fan.r1, fan.forward, params.z0, params.forward_slope),
+                         b1, 0.0, 0.0, True)
+    # b2, b3 of eq. 1: slopes ending at the intermediate beams (the forward beam has eq. 5).
+    slopes = adjacent_slopes(fan.ranges[:-1], fan.angles[:-1])
+    _, z = beam_points(*fan.middle)
+    usable = z < params.z0                  # a beam without echo reads max range: never usable
+    k = params.k_below if b1 >= 0 else 1.0
+    if np.any(usable):
+        b23 = float(np.max(slopes[usable]))
+        return LawOutput(max(k * b1, b23), b1, b23, 0.0, False)
+    return LawOutput(b1, b1, 0.0, 0.0, False)
+
+
+def pursuit(fan: Fan, params: GuidanceParams, alpha: float) -> LawOutput:
+    """§4.2, eqs. 9–18: velocity pursuit with a lead term; Δθ relative to the body (rad).
+
+    σ0 (eq. 10–12), σ (eq. 18) from b2 (eq. 1, first intermediate beam) and b'3 (eq. 15, second
+    intermediate beam; with a single intermediate beam — the tank's 45° — only its b2 term exists),
+    σ_F = K_P σ0 + K_D σ (17), Δθ = σ_F + α (16, 13); R4 < limit overrides with eq. 5. `alpha` is
+    eq. 14's angle of attack (0 for the carriage, which commands its velocity directly).
+    """
+    sigma0 = altitude_los(fan.r1, params.z0, params.preview)
+    if forward_blocked(fan, params):
+        return LawOutput(forward_override(fan.r1, fan.forward, params.z0, params.forward_slope),
+                         sigma0, 0.0, alpha, True)
+    ranges, angles = fan.middle
+    lims = params.beam_limits(angles)
+    terms = []
+    if ranges.size >= 1 and ranges[0] <= lims[0]:
+        terms.append(float(adjacent_slopes(fan.ranges[:2], fan.angles[:2])[0]))       # b2
+    if ranges.size >= 2 and ranges[1] <= lims[1]:
+        terms.append(float(slopes_from_below(fan.r1, ranges[1:2], angles[1:2])[0]))  # b'3
+    sigma = float(np.mean(terms)) if terms else 0.0            # eq. 18's four cases
+    return LawOutput(params.kp * sigma0 + params.kd * sigma + alpha, sigma0, sigma, alpha, False)
+
+
+# ---------------------------------------------------------------------- eqs. 3 and 9, the carriage
+
+def pitch_command(theta: float, delta: float, params: GuidanceParams) -> float:
+    """Eq. 3: θref = θ0 + θ + Δθ (Δθ relative to the body), bounded by ±pitch_limit (rad)."""
+    command = params.trim_pitch + theta + delta
+    return float(min(params.pitch_limit, max(-params.pitch_limit, command)))
+
+
+def los_target(x: float, z: float, z0: float) -> tuple[float, float]:
+    """§4.3: "in all the states, calculations of the LOS angle assume that Ztarget is subtracted by
+    the margin z0": the point z0 above (x, z)."""
+    return x, z - z0
+
+
+def los_pitch(x: float, z: float, target_x: float, target_z: float, min_run: float = 1e-3) -> float:
+    """Eq. 9 as a nose-up pitch: −σ_abs = atan((Z_G − Z_target) / (X_target − X_G)) (rad).
+
+    The horizontal run is floored at `min_run` (m) so a target overhead or just behind gives a
+    steep climb rather than a reversed angle; the caller bounds the command.
+    """
+    return math.atan2(z - target_z, max(target_x - x, min_run))
+
+
+def carriage_speed(path_angle: float, forward_speed: float, max_speed: float) -> float:
+    """§7: the transversal speed that flies the carriage at `path_angle` (rad, nose-up positive,
+    i.e. toward smaller z): v = −U tan(angle), clipped to ±max_speed (m/s, positive toward the bed)."""
+    bounded = min(max(path_angle, -1.5), 1.5)  # keep tan finite; |v| is clipped anyway
+    return float(np.clip(-forward_speed * math.tan(bounded), -max_speed, max_speed))
+
+
+# --------------------------------------------------------------- stability of the linearised loop
+
+def pursuit_loop_matrix(preview: float, kp: float = 1.0, kd: float = 0.5, alpha_gain: float = 1.0,
+                        guidance_period: float = 0.4, vehicle: VehicleParams | None = None,
+                        gains: AutopilotGains | None = None, fast_damping: bool = False) -> np.ndarray:
+    """The monodromy matrix of the linearised guidance + autopilot + vehicle over one guidance period.
+
+    Flat bed, vehicle near z0, small angles: R1 − z0 ≈ −e (e the depth error, positive deeper), so
+    σ0 ≈ e/λ; α ≈ w/U (eq. 14 with ż ≈ w − Uθ); the beam slopes are −θ (a flat bed seen from a
+    pitched body), so σ = −θ when the beams are within lim2, lim3. The guidance sets
+    θref = θ + kp·σ0 + kd·σ + alpha_gain·α (eq. 3, 16–17) once per period and holds it; the autopilot
+    (eq. 19, limits ignored) runs N = period / autopilot period times in between. State
+    (w, q, θ, z, δe(t−1), θref). kd = 0 is the beams-out-of-range case, alpha_gain = 0 with kd = 0 and
+    kp = k the first-version law (eq. 4 with gain k). The loop is stable iff the spectral radius < 1.
+    """
+    vehicle = vehicle or VehicleParams(surge_speed=1.0)
+    gains = (gains or AutopilotGains()).for_vehicle(vehicle)
+    steps = int(round(guidance_period / gains.period))
+    if steps < 1 or abs(steps * gains.period - guidance_period) > 1e-9:
+        raise ValueError("the guidance period must be a whole multiple of the autopilot period")
+    model = linear_model(vehicle)
+    phi, gamma = zoh_discretise(model.a, model.b, gains.period)
+    k2 = gains.k2_fast if fast_damping else gains.k2
+    # δe = k1 (θref − θ) − k2 q + k3 δe(t−1) as a row over (w, q, θ, z, δp, θref).
+    law = np.array([0.0, -k2, -gains.k1, 0.0, gains.k3, gains.k1])
+    step = np.zeros((6, 6))
+    step[:4, :4] = phi
+    step[:4, :] += np.outer(gamma, law)
+    step[4, :] = law
+    step[5, 5] = 1.0
+    sample = np.eye(6)
+    u = vehicle.surge_speed
+    sample[5, :] = [alpha_gain / u, 0.0, 1.0 - kd, kp / preview, 0.0, 0.0]
+    return np.linalg.matrix_power(step, steps) @ sample
+
+
+def loop_spectral_radius(preview: float, **kwargs) -> float:
+    """Largest |eigenvalue| of `pursuit_loop_matrix(preview, **kwargs)`; < 1 means stable."""
+    return float(np.max(np.abs(np.linalg.eigvals(pursuit_loop_matrix(preview, **kwargs)))))
+
+
+def minimum_stable_preview(low: float = 0.05, high: float = 500.0, tolerance: float = 1e-3,
+                           **kwargs) -> float:
+    """The smallest λ (m) above which the linearised loop is stable (Papoulias 1992's bound).
+
+    Scans λ geometrically from `high` down to the first unstable value, then bisects that bracket.
+    Raises ValueError when the loop is unstable even at `high`.
+    """
+    grid = np.geomspace(high, low, 200)
+    if loop_spectral_radius(grid[0], **kwargs) >= 1.0:
+        raise ValueError("the loop is unstable even at the largest preview distance")
+    stable = grid[0]
+    for lam in grid[1:]:
+        if loop_spectral_radius(lam, **kwargs) >= 1.0:
+            unstable = lam
+            break
+        stable = lam
+    else:
+        return float(low)
+    while stable - unstable > tolerance:
+        middle = 0.5 * (stable + unstable)
+        if loop_spectral_radius(middle, **kwargs) < 1.0:
+            stable = middle
+        else:
+            unstable = middle
+    return float(stable)
+
+
+def literal_eq6_pitch_loop_gain(vehicle: VehicleParams | None = None,
+                                gains: AutopilotGains | None = None) -> float:
+    """The steady pitch loop gain if θ were added twice (eq. 6 literally inside eq. 3): θref = 2θ + …,
+    so θ → 2 g θ with g the autopilot's static gain; above 1 the pitch diverges."""
+    from aop.plants.autopilot import static_pitch_gain
+
+    vehicle = vehicle or VehicleParams(surge_speed=1.0)
+    return 2.0 * static_pitch_gain(vehicle, (gains or AutopilotGains()).for_vehicle(vehicle))
