@@ -399,7 +399,7 @@ class _Parser:
         grammar = resources.files("aop.lang").joinpath("grammar.lark").read_text(encoding="utf-8")
         self.builder = AstBuilder()
         self.lark = Lark(grammar, parser="lalr", lexer="contextual", keep_all_tokens=True,
-                         transformer=self.builder, maybe_placeholders=False, cache=True)
+                         transformer=self.builder, maybe_placeholders=False)
         self.lock = threading.Lock()
         self.terminals = {t.name: t for t in self.lark.terminals}
         name = re.compile(self.terminals["NAME"].pattern.value)
