@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import re
 import threading
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -21,7 +21,7 @@ from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from . import ast
-from .diagnostics import DiagnosticError, diagnostic
+from .diagnostics import Diagnostic, DiagnosticError, diagnostic
 from .scope import bind_names
 
 MAX_DEPTH = 100
@@ -487,8 +487,7 @@ def decode_source(data: bytes, path: str) -> str:
         raise DiagnosticError([diagnostic("error", message, span, lines)]) from None
 
 
-def _file_error(path: str, message: str):
-    from .diagnostics import Diagnostic
+def _file_error(path: str, message: str) -> Diagnostic:
     return Diagnostic("error", message, path)
 
 
@@ -600,7 +599,6 @@ def _check_parentheses(text: str, path: str, lines: list[str]) -> None:
 
 def _bind_agent(agent: ast.Agent) -> ast.Agent:
     """Turn bare names bound by `forall` and by macro parameters into `Var`s in their scope."""
-    from dataclasses import replace
     capabilities = tuple(
         replace(rule, condition=bind_names(rule.condition, frozenset(rule.variables)),
                 action=bind_names(rule.action, frozenset(rule.variables)))
