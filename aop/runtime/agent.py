@@ -1,0 +1,303 @@
+"""A running agent: its interpreter, its bindings, and its processes on its transputer.
+
+Three processes per agent (the paper's Fig. 2 and §5):
+- the **mail box** (ABCM/1, abcm.py; HIGH priority) buffers messages;
+- the **control module** ticks at the agent's period (kernel timers): takes the messages and runs
+  the stages of the cycle (interpreter.py), then hands the commitments due to
+- the **actions process**, which runs them concurrently with the next ticks' updating of the data
+  bases ("the execution of actions to which the pilot is committed runs concurrently with the
+  updating of the three data bases").
+
+Both the control module and the actions process talk to the one mail box port; a small lock keeps
+their requests apart. While an action holds the port (a now-type send waiting for its reply) the
+control module skips taking messages (they stay buffered) and goes on with its other stages.
+
+A tick's deadline is the next tick: a tick whose control work or actions are not finished by then is
+a **deadline miss** (counted once per tick in `deadline_misses`, traced as "deadline_miss").
+"""
+
+from __future__ import annotations
+
+from typing import Any, Generator
+
+from .abcm import TIMEOUT, AgentPort, Performative
+from .bindings import ActionContext, Binding
+from .channels import after, compute
+from .errors import RuntimeModelError
+from .interpreter import CompiledAgent, InterpreterCosts, Interpreter
+from .mental import MentalState
+from .processors import LOW
+
+_EPS = 1e-12
+
+
+class RuntimeAgent:
+    """One agent on the kernel. Read `mind` (beliefs, commitments, capabilities) at any time;
+    `ticks`, `deadline_misses`, `messages_sent`, `messages_received` count its work."""
+
+    def __init__(self, compiled: CompiledAgent, name: str, bindings: dict[str, Binding], port: AgentPort,
+                 environment: Any, *, costs: InterpreterCosts, choice: str, rng: Any,
+                 period: float | None = None, start: float = 0.0, snapshots: bool = False,
+                 trace_stages: bool = False, history_length: int = 16, extra_beliefs: dict | None = None,
+                 connected: set | None = None):
+        self.name = name
+        self.compiled = compiled
+        self.bindings = bindings
+        self.port = port
+        self.kernel = port.kernel
+        self.processor = port.processor
+        self.environment = environment
+        self.period = float(period if period is not None else compiled.period)
+        if self.period <= 0:
+            raise RuntimeModelError(f"agent {name!r}: the period must be > 0 s, not {self.period}")
+        self.start = float(start)
+        self.snapshots = snapshots
+        self.trace_stages = trace_stages
+        self.interp = Interpreter(compiled, name, self, costs, choice, rng, history_length)
+        self.ctx = ActionContext(name, environment, self.interp, self.kernel)
+        self.ticks = 0
+        self.deadline_misses = 0
+        self.messages_sent = 0
+        self.messages_received = 0
+        self.arrivals = 0                  # messages delivered to the mail box (counted by the bus)
+        self._taken = 0
+        self._connected = connected if connected is not None else set()
+        self._extra_beliefs = extra_beliefs
+        self._queue: list = []             # (tick index, commitment) waiting for the actions process
+        self._actions_waiting = False
+        self._wake = self.kernel.channel(f"{name}.actions.wake")
+        self._port_held = False
+        self._port_waiter = self.kernel.channel(f"{name}.port.free")
+        self._actions_want_port = False
+        self._futures: list = []           # (future, reply name, content name)
+        self._last_missed = -1
+
+    # --------------------------------------------------------------------------- inspection
+
+    @property
+    def mind(self) -> MentalState:
+        """Beliefs, commitments and capabilities (see mental.py)."""
+        return self.interp.mind
+
+    def __repr__(self) -> str:
+        return (f"<agent {self.name} on {self.processor or 'no processor'} period={self.period:g}s "
+                f"ticks={self.ticks} misses={self.deadline_misses}>\n{self.mind.dump()}")
+
+    def _repr_html_(self) -> str:
+        return self.mind._repr_html_()
+
+    # ---------------------------------------------------------------------------- processes
+
+    def spawn(self) -> None:
+        """Load the initial data bases and start the control module and the actions process."""
+        self.interp.start(self.kernel.trace, self.kernel.now, self._extra_beliefs)
+        self.kernel.spawn(self.control_module(), f"{self.name}.control", processor=self.processor,
+                          priority=LOW, daemon=True)
+        self.kernel.spawn(self.actions_process(), f"{self.name}.actions", processor=self.processor,
+                          priority=LOW, daemon=True)
+
+    def control_module(self) -> Generator:
+        """Tick at the period: take messages, fire rules, update capabilities, hand the due
+        commitments to the actions process, and charge the interpreter's CPU time."""
+        interp, kernel, period = self.interp, self.kernel, self.period
+        costs = interp.costs
+        k = 0
+        idle_version = -1                  # mind version at the end of the last tick that did nothing
+        while True:
+            t = self.start + k * period
+            yield after(t)
+            self.ticks += 1
+            interp.mind.tick = k
+            trace = kernel.trace
+            if trace is not None:
+                trace.emit("tick", agent=self.name, tick=k)
+            interp.instructions += costs.tick
+            messages = None
+            if (self.arrivals > self._taken or self._futures) and not self._port_held:
+                self._port_held = True
+                if self.arrivals > self._taken:
+                    self._taken = self.arrivals
+                    messages = yield from self.port.take_all()
+                if self._futures:
+                    yield from self._poll_futures()
+                self._release_port()
+            if messages:
+                self.messages_received += len(messages)
+                self._stage("take_messages")
+                interp.take_messages(messages)
+            version = interp.mind.version
+            if messages or version != idle_version or self._futures:
+                self._stage("fire_rules")
+                interp.fire_rules()
+                self._stage("update_capabilities")
+                interp.update_capabilities()
+                self._stage("execute")
+                due = interp.due_commitments()
+                if interp.replies and not self._port_held:
+                    self._port_held = True
+                    yield from self._send_replies()
+                    self._release_port()
+                if due:
+                    self._queue.extend((k, c) for c in due)
+                    if self._actions_waiting:
+                        self._actions_waiting = False
+                        yield self._wake.write(None)
+                    idle_version = -1
+                else:
+                    idle_version = interp.mind.version
+            if self.snapshots and trace is not None:
+                trace.emit("mind", **interp.mind.snapshot())
+            if interp.instructions:
+                spent, interp.instructions = interp.instructions, 0.0
+                yield compute(instructions=spent)
+            next_t = self.start + (k + 1) * period
+            if kernel.now > next_t + _EPS:
+                self._miss(k, "control")
+            # ticks whose time has passed while this one worked are missed, not run late
+            k = max(k + 1, int((kernel.now - self.start) / period + 1 - 1e-9))
+
+    def actions_process(self) -> Generator:
+        """Run the committed actions, in the order they fell due."""
+        interp = self.interp
+        while True:
+            if not self._queue:
+                self._actions_waiting = True
+                yield self._wake.read()
+                continue
+            k, commitment = self._queue.pop(0)
+            yield from interp.execute(commitment)
+            if interp.instructions:
+                spent, interp.instructions = interp.instructions, 0.0
+                yield compute(instructions=spent)
+            if self.kernel.now > self.start + (k + 1) * self.period + _EPS:
+                self._miss(k, "actions")
+
+    def _miss(self, k: int, where: str) -> None:
+        if k > self._last_missed:
+            self._last_missed = k
+            self.deadline_misses += 1
+            if self.kernel.trace is not None:
+                self.kernel.trace.emit("deadline_miss", agent=self.name, tick=k, where=where)
+
+    def _stage(self, name: str) -> None:
+        if self.trace_stages and self.kernel.trace is not None:
+            self.kernel.trace.emit("stage", agent=self.name, stage=name)
+
+    # ------------------------------------------------------------------------- the mail box
+
+    def _release_port(self) -> Generator | None:
+        self._port_held = False
+        if self._actions_want_port:
+            self._actions_want_port = False
+            # the actions process is blocked on _port_waiter; hand it over at once
+            self.kernel.spawn(_poke(self._port_waiter), f"{self.name}.port.handover")
+
+    def _acquire_port(self) -> Generator:
+        while self._port_held:
+            self._actions_want_port = True
+            yield self._port_waiter.read()
+        self._port_held = True
+
+    def _send_replies(self) -> Generator:
+        interp = self.interp
+        replies, interp.replies = interp.replies, []
+        for request, content in replies:
+            self.messages_sent += 1
+            yield from self.port.reply(request, Performative.INFORM, content)
+
+    def _poll_futures(self) -> Generator:
+        pending = []
+        for future, reply_name, content_name in self._futures:
+            ready = yield from future.ready()
+            if ready:
+                reply = yield from future.result()
+                self._believe_reply(reply, reply_name)
+            else:
+                pending.append((future, reply_name, content_name))
+        self._futures = pending
+
+    def _believe_reply(self, reply: Any, reply_name: str | None) -> None:
+        self.messages_received += 1
+        interp = self.interp
+        interp.take_messages([reply])
+        if reply_name is not None:
+            content = reply.content
+            value = content[1] if type(content) is tuple and len(content) == 2 else content
+            interp.believe(reply_name, value, reply.sender)
+
+    def send(self, kind: str, to: Any, content: Any, mode: str, timeout: Any, reply_name: str | None,
+             express: bool) -> Generator:
+        """Send a communicative action in its ABCM/1 mode (called from the actions process).
+
+        An INFORM that answers the now/future REQUEST being carried out goes as its reply. A
+        now-type send that times out makes the agent believe `timeout(name)` true (name: the
+        fact or the action's name); a reply makes it false and is believed as an INFORM. A
+        future-type send `as r` believes the reply, and `B(r, value)`, at the first tick after it lands.
+        """
+        if not isinstance(to, str):
+            raise RuntimeModelError(f"agent {self.name!r} sends {kind} to {to!r}, which is not an agent name")
+        if to != self.name and to not in self._connected:
+            raise RuntimeModelError(
+                f"agent {self.name!r} sends to {to!r} but has no channel to it: list {to!r} in the "
+                f"agent's talks_to (the system connects only agents that name each other in sends)")
+        performative = Performative(kind)
+        interp = self.interp
+        yield from self._acquire_port()
+        try:
+            self.messages_sent += 1
+            if to == self.name:
+                self.arrivals += 1
+            current = interp.current
+            request = current.request if current is not None else None
+            if (kind == "INFORM" and request is not None and request.sender == to
+                    and request.mode.value != "past"):
+                current.request = None
+                yield from self.port.reply(request, performative, content, express=express)
+                return True
+            if mode == "past":
+                yield from self.port.send(to, performative, content, express=express)
+                return True
+            name = _content_name(kind, content)
+            if mode == "now":
+                reply = yield from self.port.ask(to, performative, content, float(timeout), express=express)
+                if reply is TIMEOUT:
+                    interp.believe(("timeout", name), True, "self")
+                    return False
+                interp.believe(("timeout", name), False, "self")
+                self._believe_reply(reply, None)
+                return True
+            future = yield from self.port.ask_later(to, performative, content, express=express)
+            self._futures.append((future, reply_name, name))
+            return True
+        finally:
+            self._port_held = False
+
+    def call_primitive(self, name: str, args: tuple) -> Generator:
+        """Run the Python binding of primitive action `name` with the agent's context."""
+        binding = self.bindings[name]
+        interp = self.interp
+        cost = interp.costs.primitive if binding.instructions is None else binding.instructions
+        spent = interp.instructions + cost
+        interp.instructions = 0.0
+        if spent:
+            yield compute(instructions=spent)
+        trace = self.kernel.trace
+        if trace is not None:
+            trace.emit("action", agent=self.name, action=name, args=list(args))
+        result = binding.fn(self.ctx, *args)
+        if binding.is_generator:
+            result = yield from result
+        return result
+
+
+def _content_name(kind: str, content: Any) -> Any:
+    """The name a now-type timeout is believed under: the INFORM's fact, the action's name."""
+    if kind == "INFORM":
+        fact = content[0] if type(content) is tuple and len(content) == 2 else content
+    else:
+        fact = content
+    return fact[0] if type(fact) is tuple and fact else fact
+
+
+def _poke(channel: Any) -> Generator:
+    yield channel.write(None)

@@ -1,0 +1,486 @@
+"""The AGENT0 interpreter: an agent's compiled program and the named stages of its cycle.
+
+`CompiledAgent` is built once per AST (conditions, patterns and plans as closures) and shared by
+every agent made from it. `Interpreter` is one agent's mind at work. At each tick the control
+module (agent.py) calls, in order:
+
+1. `take_messages(messages)` — express first (the mail box's order): INFORM updates beliefs (the
+   sender as source) and fires INFORM rules, REQUEST (and REFRAIN) fire REQUEST rules, UNREQUEST
+   drops the matching commitments to the sender;
+2. `fire_rules()` — the commitment rules without a message condition whose mental condition holds;
+3. `update_capabilities()` — recompute the capable actions from the beliefs and drop every held
+   commitment no longer capable;
+4. `due_commitments()` — the commitments due now, handed to the actions process, which runs them
+   (`execute`) concurrently with the next ticks' updating of the data bases.
+
+A commitment rule whose action is not capable is refused (AGENT0: commit only to what you can do).
+Costs are counted in instructions (`InterpreterCosts`) and charged by the agent's processes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Generator
+
+from aop.lang import ast
+
+from . import compile as c
+from .mental import Commitment, MentalState, show_value
+from .plans import Plan, plan
+
+
+@dataclass(frozen=True)
+class InterpreterCosts:
+    """Virtual CPU charged for the interpreter's own work, in instructions (T800: 10 MIPS).
+
+    Rough counts of a compiled interpreter on a transputer: a tick's fixed overhead, each message
+    handled, each commitment rule and capability rule evaluated, each belief written, each macro
+    expanded, each send; `primitive` is the default for a primitive action whose binding gives none.
+    """
+
+    tick: float = 200
+    message: float = 300
+    rule: float = 150
+    capability: float = 100
+    belief_update: float = 80
+    macro_expansion: float = 120
+    send: float = 250
+    primitive: float = 1000
+
+
+@dataclass(frozen=True)
+class _Rule:
+    kind: str | None               # message kind, or None for a mental-condition rule
+    sender: Any                    # pattern
+    content: Any                   # pattern
+    value: Any                     # pattern or None
+    condition: Any                 # condition fn or None
+    commitments: tuple             # ((agent term fn, action node, action value fn), ...)
+    span: ast.Span
+
+
+@dataclass(frozen=True)
+class _Capability:
+    action: Any                    # pattern
+    action_term: Any               # term fn (to list the capabilities)
+    condition: Any                 # condition fn or None
+    span: ast.Span
+
+
+@dataclass(frozen=True)
+class _Macro:
+    params: tuple[str, ...]
+    body: Plan
+
+
+class CompiledAgent:
+    """An agent's AST compiled for the interpreter: rules, capability rules, macros, initial state."""
+
+    def __init__(self, agent: ast.Agent):
+        self.ast = agent
+        self.name = agent.name
+        self.period = float(agent.period.value)
+        self.initial_beliefs = []
+        for b in agent.beliefs:
+            fact = c.constant(b.fact)
+            value = True if b.value is None else c.constant(b.value)
+            at = None if b.time is None else c.constant(b.time)
+            self.initial_beliefs.append((fact, value, at))
+        self.initial_commitments = [(c.constant(o.agent), c.constant(c.action_term(o.action)),
+                                     isinstance(o.action, ast.Refrain)) for o in agent.commitments]
+        self.capabilities = [_Capability(c.pattern(c.action_term(r.action)), c.term(c.action_term(r.action)),
+                                         c.condition(r.condition) if r.condition is not None else None,
+                                         r.span) for r in agent.capabilities]
+        rules = [self._rule(r) for r in agent.rules]
+        self.message_rules = {kind: [r for r in rules if r.kind == kind]
+                              for kind in ("INFORM", "REQUEST", "UNREQUEST")}
+        self.mental_rules = [r for r in rules if r.kind is None]
+        self.macros = {m.name: _Macro(tuple(p.name for p in m.params), plan(m.body)) for m in agent.macros}
+        self.primitives = {a.name: len(a.params) for a in agent.actions}
+        self.commitment_plans: dict[Any, Plan] = {}
+
+    @staticmethod
+    def _rule(rule: ast.CommitRule) -> _Rule:
+        m = rule.message
+        pairs = tuple((c.term(o.agent), o.action, c.term(c.action_term(o.action))) for o in rule.commitments)
+        cond = c.condition(rule.condition) if rule.condition is not None else None
+        if m is None:
+            return _Rule(None, None, None, None, cond, pairs, rule.span)
+        content = c.pattern(m.content if m.kind == "INFORM" else c.action_term(m.content))
+        value = c.pattern(m.value) if m.value is not None else None
+        return _Rule(m.kind, c.pattern(m.sender), content, value, cond, pairs, rule.span)
+
+
+def head(value: Any) -> Any:
+    """The name of an action value: `"emerge"` for `"emerge"`, `"set.pitch"` for `("set.pitch", 0.1)`."""
+    return value[0] if type(value) is tuple and value else value
+
+
+_COMBINATORS = frozenset({"OR", "ELSE", "THEN"})
+_SENDS = frozenset({"INFORM", "REQUEST", "UNREQUEST", "REFRAIN"})
+
+
+class Interpreter:
+    """One agent's mind at work: the mental state, the cycle's stages, and action execution.
+
+    `host` is the RuntimeAgent that owns it (its port, kernel, bindings); `choice` is "first" or
+    "random" (OR among capable alternatives), `rng` the agent's numpy Generator.
+    """
+
+    def __init__(self, compiled: CompiledAgent, name: str, host: Any, costs: InterpreterCosts,
+                 choice: str = "first", rng: Any = None, history_length: int = 16):
+        if choice not in ("first", "random"):
+            raise ValueError(f"choice policy must be 'first' or 'random', not {choice!r}")
+        self.compiled = compiled
+        self.name = name
+        self.host = host
+        self.costs = costs
+        self.choice = choice
+        self.rng = rng
+        self.mind = MentalState(name)
+        self.mind.beliefs.history_length = history_length
+        self.beliefs = self.mind.beliefs
+        self.commitments = self.mind.commitments
+        self.instructions = 0.0            # charged by the host at its next compute
+        self.replies: list = []            # (request message, content) the control module sends
+        self.current: Commitment | None = None
+        self._cap_cache: dict = {}
+        self._cap_version = -1
+        self._caps_version = -1
+        self._expanding: set = set()
+        self._refrains = 0
+        self._trace = None
+
+    # ------------------------------------------------------------------------- mental updates
+
+    def start(self, trace: Any, now: float, extra_beliefs: dict | None = None) -> None:
+        """Load the initial data bases (beliefs, standing commitments) at time `now`."""
+        self._trace = trace
+        for fact, value, at in self.compiled.initial_beliefs:
+            self.believe(fact, value, "initial", at)
+        for fact, value in (extra_beliefs or {}).items():
+            self.believe(fact, value, "initial")
+        for to, action, refrain in self.compiled.initial_commitments:
+            commitment = self.commitments.new(to, action, now, now, standing=True,
+                                              kind="refrain" if refrain else "do")
+            if refrain:
+                commitment.action = action[1]
+                self._refrains += 1
+            self.commitments.hold(commitment)
+            self._emit("commit", id=commitment.ident, to=to, action=commitment.action,
+                       standing=True, commitment_kind=commitment.kind)
+
+    def believe(self, fact: Any, value: Any, source: str, at: Any = None) -> None:
+        """Newest wins: replace the belief about `fact`, keeping its source and time."""
+        self.beliefs.set(fact, value, self.host.kernel.now, source, at)
+        self.instructions += self.costs.belief_update
+        if self._trace is not None:
+            self._trace.emit("belief", agent=self.name, fact=fact, value=value, source=source, at=at)
+
+    def forget(self, fact: Any) -> None:
+        if self.beliefs.forget(fact) and self._trace is not None:
+            self._trace.emit("forget", agent=self.name, fact=fact)
+
+    def _emit(self, kind: str, **fields: Any) -> None:
+        if self._trace is not None:
+            self._trace.emit(kind, agent=self.name, **fields)
+
+    def note(self, what: str, detail: str) -> None:
+        """A trace note about macro expansion (a stop or an empty choice)."""
+        self._emit("expand", what=what, detail=detail)
+
+    # ------------------------------------------------------------------- stage 1: messages
+
+    def take_messages(self, messages: list) -> None:
+        """Stage 1: handle the messages taken from the mail box, in the order given (express first)."""
+        for msg in messages:
+            self.instructions += self.costs.message
+            performative = msg.performative.value
+            content = msg.content
+            if performative == "INFORM":
+                fact, value = _fact_value(content)
+                self.believe(fact, value, msg.sender)
+                self._fire_message_rules("INFORM", msg, fact, value)
+            elif performative == "REQUEST":
+                self._fire_message_rules("REQUEST", msg, content, None)
+            elif performative == "REFRAIN":
+                self._fire_message_rules("REQUEST", msg, ("REFRAIN", content), None)
+            else:
+                self._unrequest(msg)
+
+    def _fire_message_rules(self, kind: str, msg: Any, content: Any, value: Any) -> None:
+        fired = False
+        for rule in self.compiled.message_rules[kind]:
+            self.instructions += self.costs.rule
+            env = rule.sender(msg.sender, {})
+            if env is None:
+                continue
+            env = rule.content(content, env)
+            if env is None:
+                continue
+            if rule.value is not None:
+                env = rule.value(value, env)
+                if env is None:
+                    continue
+            if rule.condition is None:
+                solutions = (env,)
+            else:
+                solutions = rule.condition(env, self)
+            for solution in solutions:
+                fired = True
+                self._commit_pairs(rule, solution, msg if kind == "REQUEST" else None)
+        if not fired and kind == "REQUEST" and msg.mode.value != "past":
+            self.replies.append((msg, (("refused", content), "no rule")))
+
+    def _unrequest(self, msg: Any) -> None:
+        action = msg.content
+        for commitment in list(self.commitments.held):
+            if commitment.to == msg.sender and (commitment.action == action or (
+                    commitment.kind == "refrain" and ("REFRAIN", commitment.action) == action)):
+                self._end(commitment, "dropped", f"unrequested by {msg.sender}")
+
+    # ------------------------------------------------------------------- stage 2: mental rules
+
+    def fire_rules(self) -> None:
+        """Stage 2: every commitment rule without a message condition whose mental condition holds."""
+        for rule in self.compiled.mental_rules:
+            self.instructions += self.costs.rule
+            solutions = (({},) if rule.condition is None else rule.condition({}, self))
+            for solution in solutions:
+                self._commit_pairs(rule, solution, None)
+
+    def _commit_pairs(self, rule: _Rule, env: dict, request: Any) -> None:
+        beliefs = self.beliefs
+        for to_fn, node, action_fn in rule.commitments:
+            try:
+                to, action = to_fn(env, beliefs), action_fn(env, beliefs)
+            except c.Unbound as exc:
+                self._emit("refuse", to=None, action=show_value(node), why=f"unbound {exc}")
+                continue
+            self.commit(to, action, request)
+
+    def commit(self, to: str, action: Any, request: Any = None) -> Commitment | None:
+        """Add a commitment to `to` for `action` if capable; otherwise record it as refused."""
+        now = self.host.kernel.now
+        if type(action) is tuple and action and action[0] == "REFRAIN":
+            inner = action[1]
+            if self.commitments.find(to, inner, "refrain") is None:
+                self.refrain(inner, to)
+            return None
+        existing = self.commitments.find(to, action)
+        if existing is not None:
+            if existing.request is None:
+                existing.request = request
+            return existing
+        commitment = self.commitments.new(to, action, now, now, request=request)
+        if not self.capable(action):
+            self.commitments.end(commitment, "refused", "not capable")
+            self._emit("refuse", id=commitment.ident, to=to, action=action, why="not capable")
+            self._answer(commitment, "refused")
+            return None
+        self.commitments.hold(commitment)
+        self._emit("commit", id=commitment.ident, to=to, action=action, standing=False,
+                   commitment_kind="do")
+        return commitment
+
+    def refrain(self, action: Any, to: str) -> None:
+        """Commit not to do `action` (held until unrequested): it counts as not capable."""
+        now = self.host.kernel.now
+        commitment = self.commitments.new(to, action, now, now, standing=True, kind="refrain")
+        self.commitments.hold(commitment)
+        self._refrains += 1
+        self._emit("commit", id=commitment.ident, to=to, action=action, standing=True,
+                   commitment_kind="refrain")
+
+    def _end(self, commitment: Commitment, status: str, why: str) -> None:
+        if commitment.kind == "refrain":
+            self._refrains -= 1
+        self.commitments.end(commitment, status, why)
+        self._emit("drop" if status == "dropped" else status, id=commitment.ident, to=commitment.to,
+                   action=commitment.action, why=why)
+        if status != "done":
+            self._answer(commitment, status)
+
+    def _answer(self, commitment: Commitment, status: str) -> None:
+        """Answer a now/future REQUEST that will not be carried out, so the asker need not wait."""
+        request = commitment.request
+        if request is not None and request.mode.value != "past":
+            commitment.request = None
+            self.replies.append((request, ((status, commitment.action), commitment.why or status)))
+
+    # ---------------------------------------------------------------- stage 3: capabilities
+
+    def update_capabilities(self) -> None:
+        """Stage 3: recompute the capable actions; drop held commitments no longer capable."""
+        mind = self.mind
+        if self._caps_version != mind.version:
+            caps = []
+            for rule in self.compiled.capabilities:
+                self.instructions += self.costs.capability
+                solutions = ({},) if rule.condition is None else rule.condition({}, self)
+                for env in solutions:
+                    value = _instantiate(rule.action_term, env, self.beliefs)
+                    if value not in caps:
+                        caps.append(value)
+            mind.capabilities = caps
+            self._caps_version = mind.version
+        for commitment in list(self.commitments.held):
+            if commitment.kind == "do" and commitment.status == "pending" and not self.capable(commitment.action):
+                self._end(commitment, "dropped", "no longer capable")
+
+    def capable(self, action: Any) -> bool:
+        """Whether the agent can do `action` now: not refrained, and a capability rule allows it,
+        or it is a macro (combinator) with a capable expansion, or a communicative action."""
+        version = self.mind.version
+        if version != self._cap_version:
+            self._cap_cache.clear()
+            self._cap_version = version
+        try:
+            return self._cap_cache[action]
+        except KeyError:
+            pass
+        except TypeError:        # an unhashable value (a list from Python): no caching
+            return self._capable(action)
+        result = self._capable(action)
+        if version == self.mind.version:
+            self._cap_cache[action] = result
+        return result
+
+    def _capable(self, action: Any) -> bool:
+        if self._refrains and self._refrained(action):
+            return False
+        for rule in self.compiled.capabilities:
+            env = rule.action(action, {})
+            if env is not None and c.holds(rule.condition, env, self) is not None:
+                return True
+        name = head(action)
+        macro = self.compiled.macros.get(name)
+        if macro is not None:
+            if action in self._expanding:
+                return False
+            env = _bind_params(macro.params, action)
+            if env is None:
+                return False
+            self._expanding.add(action)
+            try:
+                return macro.body.capable(env, self)
+            finally:
+                self._expanding.discard(action)
+        if name in _SENDS and type(action) is tuple:
+            return True
+        if name in _COMBINATORS and type(action) is tuple and len(action) > 1:
+            if name == "THEN":
+                return self.capable(action[1])
+            return any(self.capable(a) for a in action[1:])
+        return False
+
+    def _refrained(self, action: Any) -> bool:
+        return any(cm.kind == "refrain" and cm.action == action for cm in self.commitments.held)
+
+    def refrained_send(self, kind: str) -> bool:
+        return bool(self._refrains) and any(cm.kind == "refrain" and head(cm.action) == kind
+                                            for cm in self.commitments.held)
+
+    # ------------------------------------------------------------------ stage 4: execution
+
+    def due_commitments(self) -> list[Commitment]:
+        """Stage 4: the held commitments due now (not already running), marked active."""
+        now = self.host.kernel.now
+        due = []
+        for commitment in self.commitments.held:
+            if commitment.kind == "do" and commitment.status == "pending" and commitment.due <= now:
+                commitment.status = "active"
+                due.append(commitment)
+        return due
+
+    def execute(self, commitment: Commitment) -> Generator:
+        """Run one commitment's action (in the actions process) and settle its status."""
+        self.current = commitment
+        try:
+            if commitment.status == "active":
+                yield from self.run_value(commitment.action)
+        finally:
+            self.current = None
+        if commitment.status != "active":      # dropped while running (UNREQUEST)
+            return
+        if commitment.standing:
+            commitment.status = "pending"
+            commitment.due = self.host.kernel.now
+        else:
+            request = commitment.request
+            if request is not None and request.mode.value != "past":
+                commitment.request = None
+                self.replies.append((request, (("done", commitment.action), True)))
+            self._end(commitment, "done", "executed")
+
+    def still_committed(self) -> bool:
+        """False once the running commitment was dropped (checked at each step of a sequence)."""
+        return self.current is None or self.current.status == "active"
+
+    def current_to(self) -> str:
+        return self.current.to if self.current is not None else self.name
+
+    def run_value(self, action: Any) -> Generator:
+        """Run an action value: a primitive, a macro call, or a combinator / send value."""
+        name = head(action)
+        compiled = self.compiled
+        if name in compiled.primitives:
+            args = action[1:] if type(action) is tuple else ()
+            return (yield from self.host.call_primitive(name, args))
+        macro = compiled.macros.get(name)
+        if macro is not None:
+            env = _bind_params(macro.params, action)
+            if env is None:
+                raise c.Unbound(f"macro {name} takes {len(macro.params)} argument(s): {show_value(action)}")
+            self.instructions += self.costs.macro_expansion
+            if self._trace is not None:
+                self._trace.emit("expand", agent=self.name, macro=name, args=list(env.values()))
+            return (yield from macro.body.run(env, self))
+        if type(action) is tuple and name in _COMBINATORS:
+            alternatives = [a for a in action[1:]]
+            if name == "THEN":
+                for step in alternatives:
+                    if not self.still_committed() or not self.capable(step):
+                        return False
+                    yield from self.run_value(step)
+                return True
+            capable = [a for a in alternatives if self.capable(a)]
+            if not capable:
+                return False
+            pick = capable[0] if name == "ELSE" or self.choice == "first" or len(capable) == 1 \
+                else capable[int(self.rng.integers(len(capable)))]
+            return (yield from self.run_value(pick))
+        if type(action) is tuple and name in ("INFORM", "REQUEST", "UNREQUEST"):
+            content = (action[2], action[3]) if name == "INFORM" else action[2]
+            return (yield from self.send(name, action[1], content, "past", None, None, False))
+        if type(action) is tuple and name == "REFRAIN":
+            self.refrain(action[1], self.current_to())
+            return True
+        raise c.Unbound(f"agent {self.name} has no action {show_value(action)}")
+
+    def send(self, kind: str, to: Any, content: Any, mode: str, timeout: Any, reply: str | None,
+             express: bool) -> Generator:
+        """A communicative action through the agent's mail box (see RuntimeAgent.send)."""
+        self.instructions += self.costs.send
+        return (yield from self.host.send(kind, to, content, mode, timeout, reply, express))
+
+
+def _fact_value(content: Any) -> tuple[Any, Any]:
+    """INFORM content is `(fact, value)`; a bare fact means `(fact, true)`."""
+    if type(content) is tuple and len(content) == 2:
+        return content[0], content[1]
+    return content, True
+
+
+def _bind_params(params: tuple[str, ...], action: Any) -> dict | None:
+    args = action[1:] if type(action) is tuple else ()
+    if len(args) != len(params):
+        return None
+    return dict(zip(params, args))
+
+
+def _instantiate(term_fn: Any, env: dict, beliefs: Any) -> Any:
+    try:
+        return term_fn(env, beliefs)
+    except c.Unbound as exc:
+        return f"<{exc}>"

@@ -1,0 +1,164 @@
+"""Executable actions: each AST action compiled once into a plan with `capable` and `run`.
+
+A plan is shared by every agent made from one AST; the per-agent state lives in the Interpreter
+passed as `it`. `run` is a generator (it may yield kernel commands: compute, channel operations).
+
+- ELSE: the first capable alternative, in written order (strict priority);
+- OR: one capable alternative by the interpreter's choice policy ("first": the first capable in
+  written order; "random": uniform among the capable ones, from the agent's seeded generator);
+- THEN (Seq): the steps in order; the sequence stops at a step that is not capable;
+- a Call or Var runs the action value it names (a primitive, a macro, or a combinator value).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Generator
+
+from aop.lang import ast
+
+from . import compile as c
+
+
+class Plan:
+    """An action ready to run."""
+
+    __slots__ = ()
+
+    def capable(self, env: dict, it: Any) -> bool:
+        raise NotImplementedError
+
+    def run(self, env: dict, it: Any) -> Generator:
+        raise NotImplementedError
+
+
+class ValuePlan(Plan):
+    """A call (`set.pitch(theta)`, `keep.maneuvering`) or an action variable: run its value."""
+
+    __slots__ = ("value",)
+
+    def __init__(self, node: Any):
+        self.value = c.term(c.action_term(node))
+
+    def capable(self, env: dict, it: Any) -> bool:
+        try:
+            return it.capable(self.value(env, it.beliefs))
+        except c.Unbound:
+            return False
+
+    def run(self, env: dict, it: Any) -> Generator:
+        return it.run_value(self.value(env, it.beliefs))
+
+
+class ElsePlan(Plan):
+    __slots__ = ("alternatives",)
+
+    def __init__(self, alternatives: list[Plan]):
+        self.alternatives = alternatives
+
+    def capable(self, env: dict, it: Any) -> bool:
+        return any(a.capable(env, it) for a in self.alternatives)
+
+    def run(self, env: dict, it: Any) -> Generator:
+        for a in self.alternatives:
+            if a.capable(env, it):
+                return (yield from a.run(env, it))
+        it.note("none capable", "ELSE")
+        return False
+
+
+class ChoicePlan(ElsePlan):
+    __slots__ = ()
+
+    def run(self, env: dict, it: Any) -> Generator:
+        if it.choice == "first":
+            return (yield from ElsePlan.run(self, env, it))
+        capable = [a for a in self.alternatives if a.capable(env, it)]
+        if not capable:
+            it.note("none capable", "OR")
+            return False
+        chosen = capable[int(it.rng.integers(len(capable)))] if len(capable) > 1 else capable[0]
+        return (yield from chosen.run(env, it))
+
+
+class SeqPlan(Plan):
+    __slots__ = ("steps",)
+
+    def __init__(self, steps: list[Plan]):
+        self.steps = steps
+
+    def capable(self, env: dict, it: Any) -> bool:
+        return self.steps[0].capable(env, it)
+
+    def run(self, env: dict, it: Any) -> Generator:
+        for k, step in enumerate(self.steps):
+            if not it.still_committed():
+                return False
+            if not step.capable(env, it):
+                it.note("sequence stopped", f"step {k + 1} not capable")
+                return False
+            yield from step.run(env, it)
+        return True
+
+
+class SendPlan(Plan):
+    """INFORM / REQUEST / UNREQUEST in its ABCM/1 mode."""
+
+    __slots__ = ("kind", "to", "content", "value", "mode", "timeout", "reply", "express", "name")
+
+    def __init__(self, node: ast.Send):
+        self.kind = node.kind
+        self.to = c.term(node.to)
+        self.content = c.term(node.content if node.kind == "INFORM" else c.action_term(node.content))
+        self.value = c.term(node.value) if node.value is not None else None
+        self.mode = node.mode
+        self.timeout = c.term(node.timeout) if node.timeout is not None else None
+        self.reply = node.reply
+        self.express = node.express
+
+    def capable(self, env: dict, it: Any) -> bool:
+        return not it.refrained_send(self.kind)
+
+    def run(self, env: dict, it: Any) -> Generator:
+        beliefs = it.beliefs
+        to = self.to(env, beliefs)
+        content = self.content(env, beliefs)
+        if self.kind == "INFORM":
+            if self.value is not None:
+                value = self.value(env, beliefs)
+            else:
+                value = beliefs.value(content)
+            content = (content, value)
+        timeout = self.timeout(env, beliefs) if self.timeout is not None else None
+        return (yield from it.send(self.kind, to, content, self.mode, timeout, self.reply, self.express))
+
+
+class RefrainPlan(Plan):
+    __slots__ = ("action",)
+
+    def __init__(self, node: ast.Refrain):
+        self.action = c.term(c.action_term(node.action))
+
+    def capable(self, env: dict, it: Any) -> bool:
+        return True
+
+    def run(self, env: dict, it: Any) -> Generator:
+        it.refrain(self.action(env, it.beliefs), it.current_to())
+        return True
+        yield  # a generator like the others
+
+
+def plan(node: Any) -> Plan:
+    """Compile an action AST node into a Plan."""
+    if isinstance(node, (ast.Call, ast.Var)):
+        return ValuePlan(node)
+    if isinstance(node, ast.Send):
+        return SendPlan(node)
+    if isinstance(node, ast.Refrain):
+        return RefrainPlan(node)
+    if isinstance(node, ast.Else):
+        return ElsePlan([plan(a) for a in node.alternatives])
+    if isinstance(node, ast.Choice):
+        return ChoicePlan([plan(a) for a in node.alternatives])
+    if isinstance(node, ast.Seq):
+        return SeqPlan([plan(s) for s in node.steps])
+    raise TypeError(f"not an action: {node!r}")

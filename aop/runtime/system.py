@@ -1,0 +1,341 @@
+"""Building a system of agents on a kernel, and running it.
+
+    from aop.runtime import Kernel, Network, Trace
+    from aop.runtime.system import AgentSpec, System
+
+    kernel = Kernel(Network.from_dict({...}), trace=Trace())
+    system = System(kernel, [AgentSpec(pilot_ast, pilot_module, processor="t0", environment=plant),
+                             AgentSpec(mapper_ast, mapper_actions, processor="t1")],
+                    externals=["sonar"], seed=7)
+    sonar = system.external("sonar")           # a port for world processes (sensors, the plant)
+    def sensor():                               # a world process: yield from the port's methods
+        yield from sonar.inform("pilot", "altitude", 3.2)
+    kernel.spawn(sensor(), "sensor")
+    system.run(until=10.0)
+    system.agents["pilot"].mind.believes("altitude")
+
+Agents are connected (a channel and a courier each way) only to the agents they name in their sends,
+or to every agent when a send's target is a variable, or to `talks_to`; external ports are connected
+to every agent. Commands that actions produce reach the world through the environment object given
+in the agent's spec (`ctx.env` in a primitive), or as messages to an external port.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any, Callable, Generator, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from aop.lang import ast
+
+from .abcm import AgentPort, Message, MessageBus, Performative, _courier
+from .agent import RuntimeAgent
+from .bindings import Actions, check_bindings, registry_of
+from .compile import action_term, constant
+from .errors import RuntimeModelError
+from .interpreter import CompiledAgent, InterpreterCosts
+from .kernel import Kernel, RunResult
+from .processors import HIGH
+
+
+@dataclass
+class AgentSpec:
+    """One agent to build: its checked AST, its primitive bindings (an Actions registry or the module
+    holding one; None if it declares no actions), where it runs, and what its actions act on.
+
+    `name` renames the instance (several agents from one AST); `beliefs` adds or overrides initial
+    beliefs; `talks_to` lists the agents it may send to (None: found from its sends); `period` and
+    `start` override the tick period and the first tick time; `lines` are the .aop source lines
+    for diagnostics (read from the span's file when omitted).
+    """
+
+    agent: ast.Agent
+    actions: Actions | ModuleType | None = None
+    processor: str | None = None
+    environment: Any = None
+    name: str | None = None
+    beliefs: Mapping[Any, Any] | None = None
+    talks_to: Sequence[str] | None = None
+    period: float | None = None
+    start: float = 0.0
+    lines: Sequence[str] | None = None
+
+
+class AgentBus(MessageBus):
+    """The ABCM/1 bus with connections made only where needed, counting deliveries per agent (so a
+    control module asks its mail box for messages only when some have arrived)."""
+
+    def __init__(self, kernel: Kernel):
+        super().__init__(kernel)
+        self.arrivals: dict[str, Callable[[], None]] = {}
+        self.connected: dict[str, set[str]] = {}
+
+    def agent(self, name: str, processor: str | None = None) -> AgentPort:
+        """Register `name` and its mail box, with no connections yet (see `connect`)."""
+        if name in self.ports:
+            raise RuntimeModelError(f"agent {name!r} is already on the bus")
+        if self.kernel.started:
+            raise RuntimeModelError(f"agent {name!r} added after the kernel started running")
+        net = self.kernel.network
+        if processor is None and net is not None and name in net.placement:
+            processor = net.placement[name]
+        port = AgentPort(self, name, processor)
+        self.ports[name] = port
+        self._incoming[name] = []
+        self._outgoing[name] = {}
+        self.connected[name] = set()
+        self.kernel.spawn(self._mailbox(port), name=f"{name}.mailbox", processor=processor,
+                          priority=HIGH, daemon=True)
+        return port
+
+    def connect(self, a: str, b: str) -> None:
+        """Channels both ways between `a` and `b` (once)."""
+        for sender, receiver in ((a, b), (b, a)):
+            if sender != receiver and receiver not in self.connected[sender]:
+                self._connect(sender, receiver)
+                self.connected[sender].add(receiver)
+
+    def _connect(self, sender: str, receiver: str) -> None:
+        src, dst = self.ports[sender].processor, self.ports[receiver].processor
+        try:
+            wire = self.kernel.channel(f"{sender}->{receiver}", src=src, dst=dst)
+        except RuntimeModelError:
+            return
+        ready = self.kernel.channel(f"{sender}->{receiver}.ready")
+        give = self.kernel.channel(f"{sender}->{receiver}.give")
+        self._incoming[receiver].append(wire)
+        self._outgoing[sender][receiver] = (ready, give, deque(), deque())
+        arrived = self.arrivals.get(receiver)
+        courier = _courier(ready, give, wire) if arrived is None else \
+            _counting_courier(ready, give, wire, arrived)
+        self.kernel.spawn(courier, name=f"{sender}->{receiver}.courier", processor=src,
+                          priority=HIGH, daemon=True)
+
+
+def _counting_courier(ready: Any, give: Any, wire: Any, arrived: Callable[[], None]) -> Generator:
+    """abcm's courier, telling the receiver each time a message has reached its mail box."""
+    while True:
+        yield ready.write(None)
+        msg = yield give.read()
+        yield wire.write(msg)
+        arrived()
+
+
+class ExternalPort:
+    """A mail box for a non-agent world process (a sensor, the plant, a test driver).
+
+    Its methods are generators for world processes (`yield from port.inform(...)`); `post_*`
+    helpers spawn a one-shot world process for you. Messages agents send to it are read with
+    `take_all` or, from plain Python between runs, `received` (drained into `inbox`).
+    """
+
+    def __init__(self, system: "System", port: AgentPort):
+        self.system = system
+        self.port = port
+        self.name = port.name
+        self.inbox: list[Message] = []
+        self._arrivals = 0
+
+    def inform(self, to: str, fact: Any, value: Any = True, *, express: bool = False) -> Generator:
+        """INFORM `to` that `fact` has `value` (content `(fact, value)`)."""
+        return (yield from self.port.send(to, Performative.INFORM, (fact, value), express=express))
+
+    def request(self, to: str, action: Any, *, express: bool = False) -> Generator:
+        """REQUEST `to` to do `action` (a name, or a tuple `(name, *args)`)."""
+        return (yield from self.port.send(to, Performative.REQUEST, action, express=express))
+
+    def unrequest(self, to: str, action: Any, *, express: bool = False) -> Generator:
+        """UNREQUEST `action` of `to` (drops its commitments to this port's name for it)."""
+        return (yield from self.port.send(to, Performative.UNREQUEST, action, express=express))
+
+    def refrain(self, to: str, action: Any, *, express: bool = False) -> Generator:
+        """Ask `to` to REFRAIN from `action`."""
+        return (yield from self.port.send(to, Performative.REFRAIN, action, express=express))
+
+    def ask(self, to: str, action: Any, timeout: float) -> Generator:
+        """Now-type REQUEST: the reply Message, or TIMEOUT."""
+        return (yield from self.port.ask(to, Performative.REQUEST, action, timeout))
+
+    def take_all(self) -> Generator:
+        """Every message agents sent to this port so far."""
+        messages = yield from self.port.take_all()
+        self.inbox.extend(messages)
+        return messages
+
+    def post(self, to: str, performative: str, content: Any, *, express: bool = False) -> None:
+        """Send from plain Python: spawn a world process that sends one message now."""
+        def sender() -> Generator:
+            yield from self.port.send(to, Performative(performative), content, express=express)
+        self.system.kernel.spawn(sender(), f"{self.name}.post")
+
+    def post_inform(self, to: str, fact: Any, value: Any = True) -> None:
+        """`post` an INFORM of `(fact, value)`."""
+        self.post(to, "INFORM", (fact, value))
+
+    def received(self) -> list[Message]:
+        """Drain, from plain Python, the messages that reached this port: runs a world process that
+        takes them (zero virtual time) and returns `inbox`, every message received so far."""
+        if self._arrivals:
+            def taker() -> Generator:
+                yield from self.take_all()
+            self._arrivals = 0
+            self.system.kernel.spawn(taker(), f"{self.name}.take")
+            self.system.kernel.run(until=self.system.kernel.now)
+        return self.inbox
+
+    def _arrived(self) -> None:
+        self._arrivals += 1
+
+
+def send_targets(agent: ast.Agent) -> set[str] | None:
+    """The agent names `agent` sends to, from its program; None when some target is a variable."""
+    targets: set[str] = set()
+    stack: list = [m.body for m in agent.macros]
+    stack += [o.action for o in agent.commitments]
+    stack += [o.action for r in agent.rules for o in r.commitments]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.Send):
+            if not isinstance(node.to, ast.Symbol):
+                return None
+            targets.add(node.to.name)
+            if node.kind != "INFORM":
+                stack.append(node.content)
+        elif isinstance(node, ast.Refrain):
+            stack.append(node.action)
+        elif isinstance(node, (ast.Choice, ast.Else)):
+            stack.extend(node.alternatives)
+        elif isinstance(node, ast.Seq):
+            stack.extend(node.steps)
+    return targets
+
+
+class System:
+    """Agents (with mail boxes, control modules, actions processes) and external ports on a kernel.
+
+    `seed` derives each agent's numpy Generator (used by the "random" OR policy and `ctx.rng`);
+    `choice` is the OR policy ("first" or "random"); `costs` the interpreter's CPU cost table;
+    `snapshots=True` emits a "mind" trace event per tick; `trace_stages=True` a "stage" event per
+    stage. All agents and external ports exist before the kernel first runs.
+    """
+
+    def __init__(self, kernel: Kernel, specs: Iterable[AgentSpec], *, externals: Iterable[str] = (),
+                 seed: int | np.random.SeedSequence | None = 0, choice: str = "first",
+                 costs: InterpreterCosts = InterpreterCosts(), snapshots: bool = False,
+                 trace_stages: bool = False, history_length: int = 16):
+        self.kernel = kernel
+        self.bus = AgentBus(kernel)
+        self.agents: dict[str, RuntimeAgent] = {}
+        self.externals: dict[str, ExternalPort] = {}
+        self.steps = 0
+        specs = list(specs)
+        seeds = (seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)) \
+            .spawn(len(specs))
+        compiled_cache: dict[int, tuple[CompiledAgent, dict]] = {}
+        names = [s.name or s.agent.name for s in specs]
+        duplicates = {n for n in names if names.count(n) > 1}
+        if duplicates:
+            raise RuntimeModelError(f"two agents named {sorted(duplicates)[0]!r}: give each spec a name=")
+        planned = []
+        for spec, name, ss in zip(specs, names, seeds):
+            key = id(spec.agent), id(spec.actions)
+            if key not in compiled_cache:
+                registry = registry_of(spec.actions, spec.agent.name)
+                bindings = check_bindings(spec.agent, registry, spec.lines)
+                compiled_cache[key] = (CompiledAgent(spec.agent), bindings)
+            compiled, bindings = compiled_cache[key]
+            port = self.bus.agent(name, spec.processor)
+            self.bus.arrivals[name] = None  # set below, once the agent exists
+            planned.append((spec, name, ss, compiled, bindings, port))
+        for spec, name, ss, compiled, bindings, port in planned:
+            agent = RuntimeAgent(compiled, name, bindings, port, spec.environment, costs=costs,
+                                 choice=choice, rng=np.random.default_rng(ss), period=spec.period,
+                                 start=spec.start, snapshots=snapshots, trace_stages=trace_stages,
+                                 history_length=history_length, extra_beliefs=dict(spec.beliefs or {}),
+                                 connected=self.bus.connected[name])
+            self.agents[name] = agent
+            self.bus.arrivals[name] = _arrival_counter(agent)
+        for ext in externals:
+            port = self.bus.agent(ext)
+            external = ExternalPort(self, port)
+            self.externals[ext] = external
+            self.bus.arrivals[ext] = external._arrived
+        for spec, name, *_ in planned:
+            targets = set(spec.talks_to) if spec.talks_to is not None else send_targets(spec.agent)
+            peers = set(self.agents) if targets is None else targets
+            for peer in sorted(peers):
+                if peer not in self.bus.ports:
+                    raise RuntimeModelError(f"agent {name!r} sends to {peer!r}, which is not in the system "
+                                            f"(agents: {', '.join(sorted(self.agents))})")
+                self.bus.connect(name, peer)
+            for ext in self.externals:
+                self.bus.connect(name, ext)
+        for agent in self.agents.values():
+            agent.spawn()
+        self.period = min((a.period for a in self.agents.values()), default=1.0)
+
+    # ------------------------------------------------------------------------------- access
+
+    def external(self, name: str) -> ExternalPort:
+        """The external port `name` (declared in `externals=`)."""
+        try:
+            return self.externals[name]
+        except KeyError:
+            raise RuntimeModelError(f"no external port {name!r}; declare it with System(..., "
+                                    f"externals=[{name!r}])") from None
+
+    def __getitem__(self, name: str) -> RuntimeAgent:
+        return self.agents[name]
+
+    # ------------------------------------------------------------------------------ running
+
+    def step(self) -> RunResult:
+        """Advance one system tick (the shortest agent period): afterwards every agent tick due at
+        or before the previous boundary has run its stages."""
+        self.steps += 1
+        return self.kernel.run(until=self.steps * self.period)
+
+    def run(self, until: float | None = None) -> RunResult:
+        """Run the kernel until virtual time `until` (None: until no work is left)."""
+        result = self.kernel.run(until=until)
+        if until is not None:
+            self.steps = max(self.steps, int(until / self.period + 1e-9))
+        return result
+
+    def run_until(self, predicate: Callable[[], bool], max_ticks: int) -> int | None:
+        """Step until `predicate()` holds, at most `max_ticks` steps; the number of steps taken
+        (0 if it already held), or None if it never held."""
+        if predicate():
+            return 0
+        for n in range(1, max_ticks + 1):
+            self.step()
+            if predicate():
+                return n
+        return None
+
+    # ----------------------------------------------------------------------------- counters
+
+    @property
+    def messages(self) -> int:
+        """Messages sent through the bus (agents and external ports)."""
+        return self.bus.messages_sent
+
+    def counters(self) -> dict[str, dict[str, int]]:
+        """Per agent: ticks, deadline misses, messages sent and received."""
+        return {name: {"ticks": a.ticks, "deadline_misses": a.deadline_misses,
+                       "messages_sent": a.messages_sent, "messages_received": a.messages_received}
+                for name, a in self.agents.items()}
+
+    @property
+    def deadline_misses(self) -> int:
+        """Deadline misses summed over the agents."""
+        return sum(a.deadline_misses for a in self.agents.values())
+
+
+def _arrival_counter(agent: RuntimeAgent) -> Callable[[], None]:
+    def arrived() -> None:
+        agent.arrivals += 1
+    return arrived
