@@ -105,8 +105,7 @@ class Percepts:
     forward_range (m) and forward_echo: the forward beam's reading. forward_looking: the forward
     beam points forward (False while the survey steers it up, test 7: then it reports nothing about
     obstacles ahead). mapper_free: the mapper's answer this sample (None when it was not asked).
-    reference_distance (m): from the vehicle to the stored reference point's LOS target (None
-    without a reference). passed_reference: the vehicle's x is beyond the reference point's.
+    reference_distance (m): from the vehicle to the stored reference point (None without one). passed_reference: the vehicle's x is beyond the reference point's.
     """
 
     forward_range: float

@@ -57,7 +57,10 @@ class GuidanceParams:
     range below which a detection is input 1 of Fig. 7 (the sonar's maximum range in simulation).
     collision_range: eq. 5's and inputs 3 and 5's limit. forward_slope: eq. 5's b4 — "margin" z0/R4
     (the pursuit variant) or "terrain" R1/R4. pitch_limit: |θref| bound (ours). trim_pitch: θ0 of
-    eq. 3. max_speed: the carriage's transversal speed limit (§7).
+    eq. 3. max_speed: the carriage's transversal speed limit (§7). beam_half_width: σφ of the
+    sounders (rad); the first echo of a slanted beam over a gently sloping bed comes from its edge
+    nearest the vertical, so eq. 2 places the echoes of the intermediate beams at a_i − σφ
+    (`effective_angles`) — without it a 10° beam at 60° reads 13 % short and biases every slope up.
     """
 
     z0: float
@@ -73,6 +76,7 @@ class GuidanceParams:
     pitch_limit: float = math.radians(30.0)
     trim_pitch: float = 0.0
     max_speed: float = 0.3
+    beam_half_width: float = math.radians(5.0)
 
     def __post_init__(self) -> None:
         for name in ("z0", "preview", "survey_range", "collision_range", "lim_factor", "pitch_limit",
@@ -85,6 +89,12 @@ class GuidanceParams:
             raise ValueError("collision_range must not exceed survey_range")
         if self.forward_slope not in ("margin", "terrain"):
             raise ValueError("forward_slope must be 'margin' or 'terrain'")
+
+    def effective_angles(self, angles: np.ndarray) -> np.ndarray:
+        """The fan's angles (rad, down first, forward last) with the intermediate beams at a − σφ."""
+        angles = np.array(angles, dtype=float)
+        angles[1:-1] = np.maximum(angles[1:-1] - self.beam_half_width, 0.0)
+        return angles
 
     def beam_limits(self, angles: np.ndarray) -> np.ndarray:
         """lim_i of eq. 18 for beams at body angles `angles` (rad): given, or lim_factor·z0/cos a_i."""

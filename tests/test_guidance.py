@@ -1,0 +1,153 @@
+"""The guidance laws of §4 on hand-computed cases, and the stability derivation of λ."""
+
+import math
+
+import numpy as np
+import pytest
+
+from aop.agents import guidance as g
+
+ANGLES = np.radians([0.0, 30.0, 60.0, 90.0])
+
+
+def flat_ranges(altitude: float, theta: float = 0.0, forward: float = 50.0) -> np.ndarray:
+    """Axis ranges of the four beams over a flat bed `altitude` below, pitch `theta` (nose up)."""
+    down = ANGLES[:3] + theta
+    return np.append(altitude / np.cos(down), forward)
+
+
+def params(**kw):
+    return g.simulation(beam_half_width=0.0, **kw)   # axis geometry: hand-computable
+
+
+def test_eq2_points_and_eq1_slopes_of_a_flat_bed_under_a_level_body_are_zero():
+    x, z = g.beam_points(flat_ranges(10.0)[:3], ANGLES[:3])
+    np.testing.assert_allclose(z, 10.0)
+    np.testing.assert_allclose(x, [0.0, 10 * math.tan(math.radians(30)), 10 * math.tan(math.radians(60))])
+    np.testing.assert_allclose(g.adjacent_slopes(flat_ranges(10.0)[:3], ANGLES[:3]), 0.0, atol=1e-12)
+
+
+def test_slopes_see_a_pitched_body_over_a_flat_bed_as_minus_theta():
+    theta = math.radians(5.0)
+    r = flat_ranges(10.0, theta)[:3]
+    np.testing.assert_allclose(g.adjacent_slopes(r, ANGLES[:3]), -theta, atol=1e-12)
+    np.testing.assert_allclose(g.slopes_from_below(r[0], r[1:], ANGLES[1:3]), -theta, atol=0.02)
+
+
+def test_a_bed_rising_ahead_gives_positive_slopes_at_any_beam_angle():
+    # Bed z = 10 − 0.3 x below the vehicle: echo of a beam at a has r (cos a + 0.3 sin a) = 10.
+    angles = np.radians([0.0, 45.0])                       # the tank's diagonal beam
+    r = 10.0 / (np.cos(angles) + 0.3 * np.sin(angles))
+    assert g.adjacent_slopes(r, angles)[0] == pytest.approx(math.atan(0.3))
+
+
+def test_eq4_b1_is_zero_at_z0_and_nose_up_below_it():
+    assert g.altitude_los(10.0, 10.0, 10.0) == 0.0
+    assert g.altitude_los(6.0, 10.0, 8.0) == pytest.approx(math.atan(0.5))
+    assert g.altitude_los(14.0, 10.0, 8.0) == pytest.approx(-math.atan(0.5))
+
+
+def test_flat_bed_at_z0_gives_zero_delta_for_both_laws():
+    fan = g.Fan(flat_ranges(10.0), ANGLES, forward_echo=False)
+    assert g.first_version(fan, params()).delta == pytest.approx(0.0, abs=1e-12)
+    assert g.pursuit(fan, params(), alpha=0.0).delta == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_bed_rising_ahead_turns_the_nose_up():
+    # Bed rising at 20° from just ahead: beams 2 and 3 echo short.
+    slope = math.tan(math.radians(20.0))
+    r = 10.0 / (np.cos(ANGLES[:3]) + slope * np.sin(ANGLES[:3]))
+    fan = g.Fan(np.append(r, 50.0), ANGLES, forward_echo=False)
+    assert g.first_version(fan, params()).delta > math.radians(10)
+    assert g.pursuit(fan, params(), alpha=0.0).delta > math.radians(5)
+
+
+def test_first_version_restrictive_criterion_and_k():
+    p = params()
+    # Above z0 with beams' z projections above z0: only b1 (k = 1 since b1 < 0).
+    fan = g.Fan(flat_ranges(14.0), ANGLES, forward_echo=False)
+    out = g.first_version(fan, p)
+    assert out.delta == pytest.approx(math.atan2(-4.0, p.preview))
+    # Below z0, level: slopes usable and 0, k b1 > 0 wins: Δθ = k b1.
+    fan = g.Fan(flat_ranges(8.0), ANGLES, forward_echo=False)
+    assert g.first_version(fan, p).delta == pytest.approx(p.k_below * math.atan2(2.0, p.preview))
+
+
+def test_eq5_override_when_forward_range_is_below_the_limit():
+    p = params()
+    fan = g.Fan(np.append(flat_ranges(10.0)[:3], 20.0), ANGLES, forward_echo=True)
+    assert g.pursuit(fan, p, 0.0).override and g.pursuit(fan, p, 0.0).delta == pytest.approx(math.atan(10 / 20))
+    assert g.first_version(fan, p).delta == pytest.approx(math.atan(10 / 20))
+    terrain = g.first_version(fan, params(forward_slope="terrain"))
+    assert terrain.delta == pytest.approx(math.atan(10.0 / 20.0))        # R1 = z0 here
+    far = g.Fan(np.append(flat_ranges(10.0)[:3], 30.0), ANGLES, forward_echo=True)
+    assert not g.pursuit(far, p, 0.0).override
+
+
+@pytest.mark.parametrize("r2, r3, expected", [(5, 20, 0.1), (20, 5, 0.3), (5, 5, 0.2), (20, 20, 0.0)])
+def test_eq18_four_cases(r2, r3, expected):
+    assert g.lead_term(0.1, 0.3, r2, r3, lim2=10, lim3=10) == pytest.approx(expected)
+
+
+def test_eq14_angle_of_attack_sign():
+    # Level, sinking at 0.1 m/s at 1 m/s: the velocity is below the nose, α > 0.
+    assert g.angle_of_attack(0.1, 1.0, 0.0) == pytest.approx(0.1)
+    # Climbing along the nose (θ = 0.1, ż = −U sin θ): α ≈ 0.
+    assert g.angle_of_attack(-math.sin(0.1), 1.0, 0.1) == pytest.approx(0.0, abs=1e-3)
+
+
+def test_velocity_pursuit_adds_alpha():
+    fan = g.Fan(flat_ranges(10.0), ANGLES, forward_echo=False)
+    assert g.pursuit(fan, params(), alpha=0.05).delta == pytest.approx(0.05)
+
+
+def test_los_pitch_is_nose_up_toward_a_target_above_and_the_margin_is_subtracted():
+    assert g.los_target(30.0, 50.0, 10.0) == (30.0, 40.0)
+    assert g.los_pitch(0.0, 50.0, 10.0, 40.0) == pytest.approx(math.pi / 4)
+    assert g.los_pitch(0.0, 50.0, 10.0, 60.0) == pytest.approx(-math.pi / 4)
+
+
+def test_pitch_command_is_eq3_and_bounded():
+    p = params()
+    assert g.pitch_command(0.1, 0.05, p) == pytest.approx(0.15)
+    assert g.pitch_command(0.4, 0.4, p) == pytest.approx(p.pitch_limit)
+
+
+def test_carriage_speed_sign_and_limit():
+    assert g.carriage_speed(math.atan(0.5), 0.2, 0.3) == pytest.approx(-0.1)   # nose up → toward smaller z
+    assert g.carriage_speed(-1.2, 0.2, 0.3) == pytest.approx(0.3)
+
+
+def test_effective_angles_shift_only_the_intermediate_beams():
+    p = g.simulation()
+    np.testing.assert_allclose(p.effective_angles(ANGLES), ANGLES - np.array([0, 1, 1, 0]) * p.beam_half_width)
+
+
+def test_default_lims_follow_z0_and_beam_angle():
+    p = params()
+    np.testing.assert_allclose(p.beam_limits(ANGLES[1:3]), 1.5 * 10 / np.cos(ANGLES[1:3]))
+
+
+def test_simulation_lambda_has_the_documented_margin_over_the_stability_minimum():
+    lam_min = g.minimum_stable_preview(kp=1.0, kd=0.0, alpha_gain=0.0)     # first version, k = 1
+    assert lam_min == pytest.approx(g.SIM_PREVIEW_MIN, abs=0.02)
+    p = g.simulation()
+    assert p.preview >= 1.8 * lam_min
+    assert p.preview / p.k_below >= 1.2 * lam_min
+    assert g.loop_spectral_radius(p.preview / p.k_below, kp=1.0, kd=0.0, alpha_gain=0.0) < 1.0
+    assert g.loop_spectral_radius(0.8 * lam_min, kp=1.0, kd=0.0, alpha_gain=0.0) > 1.0
+    # Pursuit with the lead term is stable at the chosen λ, and K_D is near its best there.
+    radius = g.loop_spectral_radius(p.preview, kp=p.kp, kd=p.kd)
+    assert radius < 0.95
+    assert radius <= min(g.loop_spectral_radius(p.preview, kp=1.0, kd=kd) for kd in (0.3, 0.9)) + 1e-9
+
+
+def test_reading_eq6_literally_would_double_theta_and_diverge():
+    assert g.literal_eq6_pitch_loop_gain() > 1.0
+
+
+def test_params_validation():
+    with pytest.raises(ValueError):
+        g.simulation(k_below=0.5)
+    with pytest.raises(ValueError):
+        g.tank(survey_range=3.0, collision_range=5.0)
