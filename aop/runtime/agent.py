@@ -55,7 +55,8 @@ class RuntimeAgent:
         self.trace_stages = trace_stages
         self.interp = Interpreter(compiled, name, self, costs, choice, rng, history_length)
         self.ctx = ActionContext(name, environment, self.interp, self.kernel)
-        self.ticks = 0
+        self._ticks = 0
+        self._asleep_from: int | None = None
         self.deadline_misses = 0
         self.messages_sent = 0
         self.messages_received = 0
@@ -71,8 +72,18 @@ class RuntimeAgent:
         self._actions_want_port = False
         self._futures: list = []           # (future, reply name, content name)
         self._last_missed = -1
+        self._sleeping = False
+        self._doorbell = self.kernel.channel(f"{name}.doorbell")
 
     # --------------------------------------------------------------------------- inspection
+
+    @property
+    def ticks(self) -> int:
+        """Ticks due so far (those slept through while idle included)."""
+        if self._asleep_from is None:
+            return self._ticks
+        due = int((self.kernel.now - self.start) / self.period + 1e-9) + 1
+        return self._ticks + max(0, due - self._asleep_from)
 
     @property
     def mind(self) -> MentalState:
@@ -106,12 +117,11 @@ class RuntimeAgent:
         while True:
             t = self.start + k * period
             yield after(t)
-            self.ticks += 1
+            self._ticks += 1
             interp.mind.tick = k
             trace = kernel.trace
             if trace is not None:
                 trace.emit("tick", agent=self.name, tick=k)
-            interp.instructions += costs.tick
             messages = None
             if (self.arrivals > self._taken or self._futures) and not self._port_held:
                 self._port_held = True
@@ -127,6 +137,7 @@ class RuntimeAgent:
                 interp.take_messages(messages)
             version = interp.mind.version
             if messages or version != idle_version or self._futures:
+                interp.instructions += costs.tick
                 self._stage("fire_rules")
                 interp.fire_rules()
                 self._stage("update_capabilities")
@@ -155,6 +166,16 @@ class RuntimeAgent:
                 self._miss(k, "control")
             # ticks whose time has passed while this one worked are missed, not run late
             k = max(k + 1, int((kernel.now - self.start) / period + 1 - 1e-9))
+            if idle_version == interp.mind.version and self._can_sleep():
+                # Nothing can change before a message arrives: sleep through the idle ticks
+                # (counted, not traced) and wake at the first tick boundary after the arrival.
+                self._sleeping = True
+                self._asleep_from = k
+                yield self._doorbell.read()
+                self._asleep_from = None
+                woke = max(k, int((kernel.now - self.start) / period + 1 - 1e-9))
+                self._ticks += woke - k
+                k = woke
 
     def actions_process(self) -> Generator:
         """Run the committed actions, in the order they fell due."""
@@ -171,6 +192,18 @@ class RuntimeAgent:
                 yield compute(instructions=spent)
             if self.kernel.now > self.start + (k + 1) * self.period + _EPS:
                 self._miss(k, "actions")
+
+    def _can_sleep(self) -> bool:
+        return (not self._queue and self._actions_waiting and not self._futures and not self._port_held
+                and self.arrivals == self._taken and not self.interp.replies
+                and not any(c.standing and c.kind == "do" for c in self.interp.commitments.held))
+
+    def message_arrived(self) -> None:
+        """Called by the bus when a message reaches this agent's mail box: wake a sleeping agent."""
+        self.arrivals += 1
+        if self._sleeping:
+            self._sleeping = False
+            self.kernel.spawn(_poke(self._doorbell), f"{self.name}.doorbell")
 
     def _miss(self, k: int, where: str) -> None:
         if k > self._last_missed:
@@ -242,11 +275,14 @@ class RuntimeAgent:
                 f"agent's talks_to (the system connects only agents that name each other in sends)")
         performative = Performative(kind)
         interp = self.interp
+        if interp.instructions:                # a message leaves after the work that made it
+            spent, interp.instructions = interp.instructions, 0.0
+            yield compute(instructions=spent)
         yield from self._acquire_port()
         try:
             self.messages_sent += 1
             if to == self.name:
-                self.arrivals += 1
+                self.message_arrived()
             current = interp.current
             request = current.request if current is not None else None
             if (kind == "INFORM" and request is not None and request.sender == to
@@ -276,10 +312,10 @@ class RuntimeAgent:
         """Run the Python binding of primitive action `name` with the agent's context."""
         binding = self.bindings[name]
         interp = self.interp
-        cost = interp.costs.primitive if binding.instructions is None else binding.instructions
-        spent = interp.instructions + cost
-        interp.instructions = 0.0
-        if spent:
+        interp.instructions += interp.costs.primitive if binding.instructions is None else binding.instructions
+        if binding.is_generator and interp.instructions:
+            # a generator may wait or talk: its start must already be late by the work before it
+            spent, interp.instructions = interp.instructions, 0.0
             yield compute(instructions=spent)
         trace = self.kernel.trace
         if trace is not None:

@@ -22,7 +22,7 @@ in the agent's spec (`ctx.env` in a primitive), or as messages to an external po
 
 from __future__ import annotations
 
-from collections import deque
+from collections import Counter, deque
 from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any, Callable, Generator, Iterable, Mapping, Sequence
@@ -95,15 +95,16 @@ class AgentBus(MessageBus):
         """Channels both ways between `a` and `b` (once)."""
         for sender, receiver in ((a, b), (b, a)):
             if sender != receiver and receiver not in self.connected[sender]:
-                self._connect(sender, receiver)
-                self.connected[sender].add(receiver)
+                if self._connect(sender, receiver):
+                    self.connected[sender].add(receiver)
 
-    def _connect(self, sender: str, receiver: str) -> None:
+    def _connect(self, sender: str, receiver: str) -> bool:
+        """Like MessageBus._connect (no channel when there is no route), with counting couriers."""
         src, dst = self.ports[sender].processor, self.ports[receiver].processor
         try:
             wire = self.kernel.channel(f"{sender}->{receiver}", src=src, dst=dst)
         except RuntimeModelError:
-            return
+            return False
         ready = self.kernel.channel(f"{sender}->{receiver}.ready")
         give = self.kernel.channel(f"{sender}->{receiver}.give")
         self._incoming[receiver].append(wire)
@@ -113,6 +114,7 @@ class AgentBus(MessageBus):
             _counting_courier(ready, give, wire, arrived)
         self.kernel.spawn(courier, name=f"{sender}->{receiver}.courier", processor=src,
                           priority=HIGH, daemon=True)
+        return True
 
 
 def _counting_courier(ready: Any, give: Any, wire: Any, arrived: Callable[[], None]) -> Generator:
@@ -236,7 +238,7 @@ class System:
             .spawn(len(specs))
         compiled_cache: dict[int, tuple[CompiledAgent, dict]] = {}
         names = [s.name or s.agent.name for s in specs]
-        duplicates = {n for n in names if names.count(n) > 1}
+        duplicates = {n for n, count in Counter(names).items() if count > 1}
         if duplicates:
             raise RuntimeModelError(f"two agents named {sorted(duplicates)[0]!r}: give each spec a name=")
         planned = []
@@ -248,7 +250,6 @@ class System:
                 compiled_cache[key] = (CompiledAgent(spec.agent), bindings)
             compiled, bindings = compiled_cache[key]
             port = self.bus.agent(name, spec.processor)
-            self.bus.arrivals[name] = None  # set below, once the agent exists
             planned.append((spec, name, ss, compiled, bindings, port))
         for spec, name, ss, compiled, bindings, port in planned:
             agent = RuntimeAgent(compiled, name, bindings, port, spec.environment, costs=costs,
@@ -257,7 +258,7 @@ class System:
                                  history_length=history_length, extra_beliefs=dict(spec.beliefs or {}),
                                  connected=self.bus.connected[name])
             self.agents[name] = agent
-            self.bus.arrivals[name] = _arrival_counter(agent)
+            self.bus.arrivals[name] = agent.message_arrived
         for ext in externals:
             port = self.bus.agent(ext)
             external = ExternalPort(self, port)
@@ -334,8 +335,3 @@ class System:
         """Deadline misses summed over the agents."""
         return sum(a.deadline_misses for a in self.agents.values())
 
-
-def _arrival_counter(agent: RuntimeAgent) -> Callable[[], None]:
-    def arrived() -> None:
-        agent.arrivals += 1
-    return arrived
