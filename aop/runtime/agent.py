@@ -187,6 +187,12 @@ class RuntimeAgent:
                 continue
             k, commitment = self._queue.pop(0)
             yield from interp.execute(commitment)
+            if interp.replies:                 # answer now/future requests as soon as carried out
+                yield from self._acquire_port()
+                try:
+                    yield from self._send_replies()
+                finally:
+                    self._port_held = False
             if interp.instructions:
                 spent, interp.instructions = interp.instructions, 0.0
                 yield compute(instructions=spent)

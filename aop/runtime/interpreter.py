@@ -5,8 +5,8 @@ every agent made from it. `Interpreter` is one agent's mind at work. At each tic
 module (agent.py) calls, in order:
 
 1. `take_messages(messages)` — express first (the mail box's order): INFORM updates beliefs (the
-   sender as source) and fires INFORM rules, REQUEST (and REFRAIN) fire REQUEST rules, UNREQUEST
-   drops the matching commitments to the sender;
+   sender as source) and fires INFORM rules, REQUEST fires REQUEST rules, REFRAIN adds a commitment
+   to the sender not to do the action, UNREQUEST drops the matching commitments to the sender;
 2. `fire_rules()` — the commitment rules without a message condition whose mental condition holds;
 3. `update_capabilities()` — recompute the capable actions from the beliefs and drop every held
    commitment no longer capable;
@@ -204,7 +204,9 @@ class Interpreter:
             elif performative == "REQUEST":
                 self._fire_message_rules("REQUEST", msg, content, None)
             elif performative == "REFRAIN":
-                self._fire_message_rules("REQUEST", msg, ("REFRAIN", content), None)
+                # committing not to act is always possible: held until the sender unrequests it
+                if self.commitments.find(msg.sender, content, "refrain") is None:
+                    self.refrain(content, msg.sender)
             else:
                 self._unrequest(msg)
 

@@ -294,10 +294,10 @@ class System:
     # ------------------------------------------------------------------------------ running
 
     def step(self) -> RunResult:
-        """Advance one system tick (the shortest agent period): afterwards every agent tick due at
-        or before the previous boundary has run its stages."""
+        """Advance one system tick P (the shortest agent period): step n runs the agent ticks due
+        in [(n-1)P, nP), so after the first step every agent has run its tick 0."""
         self.steps += 1
-        return self.kernel.run(until=self.steps * self.period)
+        return self.kernel.run(until=self.steps * self.period * (1 - 1e-9))
 
     def run(self, until: float | None = None) -> RunResult:
         """Run the kernel until virtual time `until` (None: until no work is left)."""
