@@ -95,6 +95,8 @@ class CompiledAgent:
         self.message_rules = {kind: [r for r in rules if r.kind == kind]
                               for kind in ("INFORM", "REQUEST", "UNREQUEST")}
         self.mental_rules = [r for r in rules if r.kind is None]
+        # macros whose capability a rule states by name: those rules decide, not the macro's body
+        self.governed = {r.action.name for r in agent.capabilities if isinstance(r.action, ast.Call)}
         self.macros = {m.name: _Macro(tuple(p.name for p in m.params), plan(m.body)) for m in agent.macros}
         self.primitives = {a.name: len(a.params) for a in agent.actions}
         self.commitment_plans: dict[Any, Plan] = {}
@@ -332,7 +334,8 @@ class Interpreter:
 
     def capable(self, action: Any) -> bool:
         """Whether the agent can do `action` now: not refrained, and a capability rule allows it,
-        or it is a macro (combinator) with a capable expansion, or a communicative action."""
+        or it is a macro with a capable expansion (unless a capability rule names the macro: then
+        only such rules decide), a combinator with a capable expansion, or a communicative action."""
         version = self.mind.version
         if version != self._cap_version:
             self._cap_cache.clear()
@@ -357,7 +360,7 @@ class Interpreter:
                 return True
         name = head(action)
         macro = self.compiled.macros.get(name)
-        if macro is not None:
+        if macro is not None and name not in self.compiled.governed:
             if action in self._expanding:
                 return False
             env = _bind_params(macro.params, action)
