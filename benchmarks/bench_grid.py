@@ -37,7 +37,13 @@ def loop_update(grid: OccupancyGrid, states: np.ndarray, p, angle: float, half_w
 
 
 def benchmarks(quick: bool) -> list[dict]:
-    """Rows: grid.sector_update (vs a per-cell loop), grid.sector_update_vs_scatter, grid.window_search."""
+    """Rows: grid.sector_update (vs a per-cell loop), grid.sector_update_vs_scatter,
+    grid.sector_update_moving (a new sensor position every call: no template reuse), grid.window_search.
+
+    In `grid.sector_update` the sensor is fixed, so after the first two calls of each direction the
+    update reuses the cached sector template; the scatter anchor writes exactly the cells the update
+    writes (from `sector_cells`, the same code path).
+    """
     repeat = 3 if quick else 7
     n_calls = 60 if quick else 300
     grid = OccupancyGrid()
@@ -59,6 +65,16 @@ def benchmarks(quick: bool) -> list[dict]:
                 loop_update(grid, states, POSITION, a, HALF_WIDTH, RANGE)
 
     loop_rate = loop_calls * len(ANGLES) / best_time(anchor, 1 if quick else 3)
+
+    # A moving sensor: every call a new sub-cell position, so every geometry is new (row-run path).
+    moving = OccupancyGrid()
+    steps = [(POSITION[0] + 0.0137 * k, POSITION[1] + 0.0071 * k) for k in range(n_calls)]
+
+    def ours_moving() -> None:
+        for k, p in enumerate(steps):
+            moving.update_beam(p, ANGLES[k % len(ANGLES)], HALF_WIDTH, RANGE)
+
+    moving_rate = len(steps) / best_time(ours_moving, 1)
 
     cells = [grid.sector_cells(POSITION, a, HALF_WIDTH, RANGE) for a in ANGLES]
     data = np.zeros((grid.n, grid.n), dtype=np.int8)
@@ -89,5 +105,7 @@ def benchmarks(quick: bool) -> list[dict]:
         row("grid.sector_update", ours_rate, "updates/s", "plain-Python per-cell loop", loop_rate),
         row("grid.sector_update_vs_scatter", ours_rate, "updates/s", "bare numpy fancy-index write",
             scatter_rate),
+        row("grid.sector_update_moving", moving_rate, "updates/s", "plain-Python per-cell loop",
+            loop_rate),
         row("grid.window_search", search_rate, "searches/s"),
     ]

@@ -81,16 +81,27 @@ def _segments_near(origins: np.ndarray, segments: np.ndarray, max_range: float) 
     Returns a (V, K) array padded with −1, K the largest count over the vehicles (a vectorised
     gather: no Python loop over vehicles).
     """
-    lo = segments.min(axis=1)  # (S, 2)
-    hi = segments.max(axis=1)
-    # Distance from each origin to each segment's box, a cheap lower bound of the true distance.
-    gap = np.maximum(0.0, np.maximum(lo[None] - origins[:, None], origins[:, None] - hi[None]))
-    near = (gap[..., 0] ** 2 + gap[..., 1] ** 2) <= max_range * max_range  # (V, S)
+    lo = segments.min(axis=1).T  # (2, S): rows x, z
+    hi = segments.max(axis=1).T
+    # Distance from each origin to each segment's box, a cheap lower bound of the true distance,
+    # per axis on contiguous (V, S) arrays.
+    ox = origins[:, 0:1]
+    oz = origins[:, 1:2]
+    gap_x = np.maximum(np.maximum(lo[0] - ox, ox - hi[0]), 0.0)
+    gap_z = np.maximum(np.maximum(lo[1] - oz, oz - hi[1]), 0.0)
+    gap_x *= gap_x
+    gap_z *= gap_z
+    gap_x += gap_z
+    near = gap_x <= max_range * max_range  # (V, S)
     counts = near.sum(axis=1)
     width = int(counts.max()) if counts.size else 0
-    # Stable sort puts the near segments first in index order; the rest become padding.
-    order = np.argsort(~near, axis=1, kind="stable")[:, :width]
-    return np.where(np.arange(width)[None, :] < counts[:, None], order, -1)
+    # Scatter the near segments, in index order, to the front of each vehicle's row; −1 pads.
+    vehicle, segment = np.nonzero(near)  # row-major: grouped by vehicle, segments ascending
+    first = np.cumsum(counts) - counts  # where each vehicle's run starts in `segment`
+    slot = np.arange(segment.size) - first[vehicle]
+    result = np.full((origins.shape[0], width), -1, dtype=np.intp)
+    result[vehicle, slot] = segment
+    return result
 
 
 def _cast_chunk(origins: np.ndarray, directions: np.ndarray, segments: np.ndarray,
@@ -108,11 +119,13 @@ def _cast_chunk(origins: np.ndarray, directions: np.ndarray, segments: np.ndarra
     denom = dx * edge[:, None, :, 1] - dz * edge[:, None, :, 0]  # d × e, (V, R, K)
     w_cross_d = w[:, None, :, 0] * dz - w[:, None, :, 1] * dx  # (V, R, K)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = w_cross_e[:, None, :] / denom
-        s = w_cross_d / denom
-    hit = ((s >= 0.0) & (s <= 1.0) & (t > MIN_HIT_DISTANCE) & (t <= max_range)
-           & valid_candidate[:, None, :])
-    t = np.where(hit, t, np.inf)
+        inv = np.reciprocal(denom, out=denom)  # one division, two products (rays ∥ segment: inf)
+        s = np.multiply(w_cross_d, inv, out=w_cross_d)
+        t = np.multiply(inv, w_cross_e[:, None, :], out=inv)
+        hit = (s >= 0.0) & (s <= 1.0) & (t > MIN_HIT_DISTANCE) & (t <= max_range)
+    if not valid_candidate.all():
+        hit &= valid_candidate[:, None, :]
+    t[~hit] = np.inf
     nearest = np.argmin(t, axis=2)  # (V, R)
     distances = np.take_along_axis(t, nearest[..., None], axis=2)[..., 0]
     index = np.take_along_axis(candidates, nearest, axis=1)  # candidate slot → segment index

@@ -14,6 +14,12 @@ cells never scanned are UNKNOWN. A beam without echo marks its sector FREE out t
 In "ideal" mode the latest measurement wins; the beams of one `update_beams` call are simultaneous,
 so there an OCCUPIED mark beats a FREE mark of another beam of the same call.
 
+Sector templates. Before the update the sensor's sub-cell position is snapped to a lattice of
+cell/2^20 and the beam angle to one of 2^-30 rad (an approximation: the apex moves by at most
+cell/2^21 per axis, the beam turns by at most 2^-31 rad). A geometry met a second time gets a cached
+template of its sector's cells sorted by radius, so a range m selects FREE cells as a prefix and
+OCCUPIED ones as the next slice; a first sighting uses the row-run path (`_sector_marks`).
+
 "logodds" mode keeps a log-odds value per cell instead and adds Elfes-style increments (see
 `LogOddsModel`), clamped, and reports states by thresholds.
 """
@@ -21,6 +27,7 @@ so there an OCCUPIED mark beats a FREE mark of another beam of the same call.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Literal
 
@@ -30,6 +37,33 @@ UNKNOWN = 0
 FREE = 1
 OCCUPIED = 2
 STATE_NAMES = {UNKNOWN: "unknown", FREE: "free", OCCUPIED: "occupied"}
+
+# Sector templates: the sensor's sub-cell position is snapped to a lattice of cell / _SUBCELL and the
+# beam angle to one of 1 / _ANGLE_LATTICE rad, so a template is keyed by integers. The snap moves the
+# sensor by at most cell / 2^21 per axis and turns the beam by at most 2^-31 rad.
+_SUBCELL = 1 << 20
+_ANGLE_LATTICE = 1 << 30
+TEMPLATE_CACHE_SIZE = 64  # templates kept per grid (least recently used evicted)
+TEMPLATE_MAX_BOX = 1 << 18  # a sector whose bounding box has more cells is never cached
+
+
+@dataclass(frozen=True, eq=False)
+class _SectorTemplate:
+    """A sector's cells relative to the sensor's cell, sorted by the distance of their centres.
+
+    `radii` (K,) ascending, `rows`, `cols` (K,) cell offsets, `offsets` their flat offsets on this
+    grid; `row_min[k]` … `col_max[k]` the bounding box of the first k + 1 cells (Python lists).
+    """
+
+    radius: float
+    radii: np.ndarray
+    rows: np.ndarray
+    cols: np.ndarray
+    offsets: np.ndarray
+    row_min: list
+    row_max: list
+    col_min: list
+    col_max: list
 
 
 @dataclass(frozen=True)
@@ -95,6 +129,9 @@ class OccupancyGrid:
         # Row a is True from column a on (a = 0..n): two gathered rows XOR-ed give any column run.
         self._at_or_after = np.arange(self.n)[None, :] >= np.arange(self.n + 1)[:, None]
         self._row_centres = self._z0 + (np.arange(self.n) + 0.5) * self.cell
+        self._flat = self._data.reshape(-1)  # a view, for flat-index writes
+        self._templates: OrderedDict = OrderedDict()  # geometry key -> _SectorTemplate (LRU)
+        self._seen: OrderedDict = OrderedDict()  # keys met once (a second sighting builds a template)
 
     # -------------------------------------------------------------------------------- layout
 
@@ -203,10 +240,10 @@ class OccupancyGrid:
         vertical toward +x: a + θ), `half_width` σφ (rad, < π/2), `measured_range` m (m). With
         `echo` False the sector is FREE out to `max_range` and `measured_range` is ignored.
         """
-        marks = self._sector_marks((float(position[0]), float(position[1])), float(angle),
-                                   float(half_width), float(measured_range), bool(echo), float(max_range))
+        marks = self._beam_marks(position[0], position[1], angle, half_width, measured_range, echo,
+                                 max_range)
         if marks is not None:
-            self._apply([marks])
+            self._apply((marks,))
 
     def update_beams(self, positions: np.ndarray, angles: np.ndarray, half_widths: np.ndarray,
                      ranges: np.ndarray, echo: np.ndarray, max_range: float | np.ndarray = 50.0) -> None:
@@ -219,57 +256,178 @@ class OccupancyGrid:
         angles = np.atleast_1d(np.asarray(angles, dtype=float))
         n_beams = angles.size
         positions = np.broadcast_to(np.asarray(positions, dtype=float).reshape(-1, 2), (n_beams, 2))
-        half_widths = np.broadcast_to(np.asarray(half_widths, dtype=float), (n_beams,))
-        ranges = np.broadcast_to(np.asarray(ranges, dtype=float), (n_beams,))
-        echo = np.broadcast_to(np.asarray(echo, dtype=bool), (n_beams,))
-        max_range = np.broadcast_to(np.asarray(max_range, dtype=float), (n_beams,))
-        marks = [self._sector_marks(positions[b], angles[b], half_widths[b], ranges[b], echo[b],
-                                    max_range[b]) for b in range(n_beams)]  # B is a handful of beams
+        columns = [np.broadcast_to(np.asarray(v, dtype=t), (n_beams,)).tolist()
+                   for v, t in ((half_widths, float), (ranges, float), (echo, bool), (max_range, float))]
+        marks = [self._beam_marks(x, z, a, w, m, e, r)  # B is a handful of beams
+                 for (x, z), a, w, m, e, r in zip(positions.tolist(), angles.tolist(), *columns)]
         self._apply([m for m in marks if m is not None])
 
-    def _apply(self, marks: list) -> None:
-        """Write sector marks (box, free, occupied) into the map: FREE first, then OCCUPIED."""
+    def _apply(self, marks) -> None:
+        """Write beam marks into the map: every beam's FREE cells first, then the OCCUPIED ones.
+
+        A mark is ("flat", free_index, occupied_index) (flat cell indices, from a template) or
+        ("box", (row_slice, col_slice), free_mask, occupied_mask or None) (from the row-run path).
+        """
         if self.mode == "ideal":
-            for box, free, _ in marks:
-                np.copyto(self._data[box], FREE, where=free)
-            for box, _, occupied in marks:
-                if occupied is not None:
-                    np.copyto(self._data[box], OCCUPIED, where=occupied)
+            for mark in marks:
+                if mark[0] == "flat":
+                    self._flat[mark[1]] = FREE
+                else:
+                    np.copyto(self._data[mark[1]], FREE, where=mark[2])
+            for mark in marks:
+                if mark[0] == "flat":
+                    self._flat[mark[2]] = OCCUPIED
+                elif mark[3] is not None:
+                    np.copyto(self._data[mark[1]], OCCUPIED, where=mark[3])
             return
         model = self.log_odds
-        for box, free, occupied in marks:
-            view = self._data[box]
-            view += np.float32(model.free_increment) * free
-            if occupied is not None:
-                view += np.float32(model.occupied_increment) * occupied
+        for mark in marks:
+            if mark[0] == "flat":
+                for index, step in ((mark[1], model.free_increment), (mark[2], model.occupied_increment)):
+                    values = self._flat[index] + np.float32(step)
+                    self._flat[index] = np.clip(values, model.minimum, model.maximum)
+                continue
+            view = self._data[mark[1]]
+            view += np.float32(model.free_increment) * mark[2]
+            if mark[3] is not None:
+                view += np.float32(model.occupied_increment) * mark[3]
             np.clip(view, model.minimum, model.maximum, out=view)
 
     def update_reading(self, position: tuple[float, float], reading, sonar) -> None:
         """Fold a `SonarReading` of a single vehicle at `position` from the `SonarArray` `sonar`."""
-        half_widths = np.radians([t.half_width_deg for t in sonar.transducers])
-        max_ranges = np.array([t.max_range for t in sonar.transducers])
-        self.update_beams(position, reading.beam_angles, half_widths, reading.ranges, reading.echo,
-                          max_ranges)
+        half_widths = [math.radians(t.half_width_deg) for t in sonar.transducers]
+        max_ranges = [float(t.max_range) for t in sonar.transducers]
+        x, z = float(position[0]), float(position[1])
+        marks = [self._beam_marks(x, z, a, w, m, e, r) for a, w, m, e, r in zip(
+            np.asarray(reading.beam_angles, dtype=float).reshape(-1).tolist(), half_widths,
+            np.asarray(reading.ranges, dtype=float).reshape(-1).tolist(),
+            np.asarray(reading.echo, dtype=bool).reshape(-1).tolist(), max_ranges)]
+        self._apply([m for m in marks if m is not None])
 
     def sector_cells(self, position: tuple[float, float], angle: float, half_width: float,
                      measured_range: float, echo: bool = True, max_range: float = 50.0
                      ) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
         """The cells one measurement would mark: ((free_rows, free_cols), (occupied_rows, occupied_cols)).
 
-        Same geometry as `update_beam`, without touching the map (for tests and benchmarks).
+        Same geometry and same code path as `update_beam` (template or row runs), without touching
+        the map (for tests and benchmarks).
         """
-        marks = self._sector_marks(np.asarray(position, dtype=float), float(angle), float(half_width),
-                                   float(measured_range), bool(echo), float(max_range))
+        marks = self._beam_marks(position[0], position[1], angle, half_width, measured_range, echo,
+                                 max_range)
         empty = (np.zeros(0, np.intp), np.zeros(0, np.intp))
         if marks is None:
             return empty, empty
-        (rows, cols), free, occupied = marks
+        if marks[0] == "flat":
+            return tuple(tuple(np.divmod(np.asarray(index, dtype=np.intp), self.n)) for index in marks[1:])
+        _, (rows, cols), free, occupied = marks
         free_cells = np.nonzero(free)
         free_cells = (free_cells[0] + rows.start, free_cells[1] + cols.start)
         if occupied is None:
             return free_cells, empty
         occ_cells = np.nonzero(occupied)
         return free_cells, (occ_cells[0] + rows.start, occ_cells[1] + cols.start)
+
+    # ------------------------------------------------------------------------ sector templates
+
+    def _beam_marks(self, px: float, pz: float, angle: float, half_width: float, measured: float,
+                    echo: bool, max_range: float):
+        """One beam's marks (see `_apply`), or None when its sector misses the grid.
+
+        The sensor position is snapped to a lattice of cell/2^20 and the beam angle to one of
+        2^-30 rad (see the module docstring); then a cached template of the sector, when there is one
+        for this geometry, gives the cells as a prefix (FREE) and the next slice (OCCUPIED) of its
+        cells sorted by radius. A geometry seen for the first time goes through the row-run path; a
+        second sighting builds the template.
+        """
+        px, pz, angle, half_width = float(px), float(pz), float(angle), float(half_width)
+        measured, echo, max_range = float(measured), bool(echo), float(max_range)
+        if not 0.0 < half_width < math.pi / 2:
+            raise ValueError("beam half-width must be in (0, pi/2) radians")
+        if not (math.isfinite(px) and math.isfinite(pz) and math.isfinite(angle)):
+            raise ValueError("sensor position and beam angle must be finite")
+        half_cell = 0.5 * self.cell
+        outer = measured + half_cell if echo else max_range
+        if not outer > 0:
+            return None
+        inner = measured - half_cell if echo else math.inf
+        # Snap: sensor cell (row, col), sub-cell position as integers on the 2^20 lattice.
+        u = (px - self._x0) / self.cell
+        v = (pz - self._z0) / self.cell
+        col, row = math.floor(u), math.floor(v)
+        qx, qz = round((u - col) * _SUBCELL), round((v - row) * _SUBCELL)
+        qa = round(angle * _ANGLE_LATTICE)
+        key = (qx, qz, qa, half_width)
+        template = self._templates.get(key)
+        if template is None or template.radius < outer:
+            if key in self._seen or template is not None:
+                template = self._build_template(key, outer)
+            else:
+                self._seen[key] = None
+                if len(self._seen) > 4 * TEMPLATE_CACHE_SIZE:
+                    self._seen.popitem(last=False)
+        if template is None:
+            p = (self._x0 + (col + qx / _SUBCELL) * self.cell, self._z0 + (row + qz / _SUBCELL) * self.cell)
+            marks = self._sector_marks(p, qa / _ANGLE_LATTICE, half_width, measured, echo, max_range)
+            return None if marks is None else ("box",) + marks
+        self._templates.move_to_end(key)
+        radii = template.radii
+        n_all = int(radii.searchsorted(outer, "right"))  # r ≤ outer: in the sector's disc
+        n_free = int(radii.searchsorted(inner, "left")) if echo else n_all  # r < m − cell/2: FREE
+        if n_all == 0:
+            return None
+        n_free = min(n_free, n_all)
+        last = n_all - 1
+        n = self.n
+        if (row + template.row_min[last] >= 0 and row + template.row_max[last] < n
+                and col + template.col_min[last] >= 0 and col + template.col_max[last] < n):
+            offsets = template.offsets[:n_all] + (row * n + col)  # fast path: all on the grid
+            return "flat", offsets[:n_free], offsets[n_free:]
+        rows = template.rows[:n_all] + row  # clipped path: keep the cells on the grid
+        cols = template.cols[:n_all] + col
+        on = (rows >= 0) & (rows < n) & (cols >= 0) & (cols < n)
+        index = rows * n + cols
+        if not on.any():
+            return None
+        return "flat", index[:n_free][on[:n_free]], index[n_free:][on[n_free:]]
+
+    def _build_template(self, key, radius: float):
+        """The cells of a sector (geometry `key`, radius ≥ `radius`) sorted by centre distance.
+
+        Membership is eq. 20's per-cell definition: along·tan σφ ≥ |across| and r ≤ radius, with
+        (dx, dz) from the snapped sensor position to the cell centre. Returns None (use the row-run
+        path) when the sector's box would be too large to cache.
+        """
+        qx, qz, qa, half_width = key
+        cell = self.cell
+        radius = max(radius * 1.25, radius + 8 * cell)  # room for longer ranges of the same beam
+        fx, fz, angle = qx / _SUBCELL, qz / _SUBCELL, qa / _ANGLE_LATTICE
+        r0, r1, c0, c1 = self._sector_box_cells((fx * cell, fz * cell), angle, half_width, radius)
+        if (r1 - r0) * (c1 - c0) > TEMPLATE_MAX_BOX:
+            return None
+        dz = ((np.arange(r0, r1) + 0.5 - fz) * cell)[:, None]
+        dx = ((np.arange(c0, c1) + 0.5 - fx) * cell)[None, :]
+        ux, uz = math.sin(angle), math.cos(angle)
+        r = np.hypot(dx, dz)
+        inside = (np.abs(dx * uz - dz * ux) <= (dx * ux + dz * uz) * math.tan(half_width)) & (r <= radius)
+        rows, cols = np.nonzero(inside)
+        r = r[rows, cols]
+        order = np.argsort(r, kind="stable")
+        rows = (rows[order] + r0).astype(np.intp)
+        cols = (cols[order] + c0).astype(np.intp)
+        if rows.size == 0:  # a sector with no cell centre: keep an empty template
+            rows = cols = np.zeros(1, np.intp)
+            radii = np.array([np.inf])
+        else:
+            radii = r[order]
+        template = _SectorTemplate(
+            radius=radius, radii=radii, rows=rows, cols=cols, offsets=rows * self.n + cols,
+            row_min=np.minimum.accumulate(rows).tolist(), row_max=np.maximum.accumulate(rows).tolist(),
+            col_min=np.minimum.accumulate(cols).tolist(), col_max=np.maximum.accumulate(cols).tolist())
+        self._templates[key] = template
+        self._templates.move_to_end(key)
+        while len(self._templates) > TEMPLATE_CACHE_SIZE:
+            self._templates.popitem(last=False)
+        return template
 
     def _sector_marks(self, p, angle: float, half_width: float, measured: float, echo: bool,
                       max_range: float):
@@ -335,6 +493,16 @@ class OccupancyGrid:
     def _sector_box(self, p, angle: float, half_width: float, radius: float):
         """(r0, r1, c0, c1): rows and columns whose cell centres can lie in the sector, clipped to
         the grid, or None when there are none."""
+        r0, r1, c0, c1 = self._sector_box_cells((p[0] - self._x0, p[1] - self._z0), angle, half_width,
+                                                radius)
+        r0, c0, r1, c1 = max(0, r0), max(0, c0), min(self.n, r1), min(self.n, c1)
+        if c0 >= c1 or r0 >= r1:
+            return None
+        return r0, r1, c0, c1
+
+    def _sector_box_cells(self, p, angle: float, half_width: float, radius: float):
+        """(r0, r1, c0, c1), not clipped: the cells whose centres can lie in the sector of apex p,
+        with p measured from the outer corner of cell (0, 0)."""
         px, pz = p
         edge_angles = [angle - half_width, angle + half_width]
         # The arc's extremes in x or z lie at world angles k·π/2 inside the sector's angular span.
@@ -345,13 +513,8 @@ class OccupancyGrid:
         xs = [px] + [px + radius * math.sin(a) for a in edge_angles]
         zs = [pz] + [pz + radius * math.cos(a) for a in edge_angles]
         inv = 1.0 / self.cell
-        c0 = max(0, math.ceil((min(xs) - self._x0) * inv - 0.5))
-        c1 = min(self.n, math.floor((max(xs) - self._x0) * inv - 0.5) + 1)
-        r0 = max(0, math.ceil((min(zs) - self._z0) * inv - 0.5))
-        r1 = min(self.n, math.floor((max(zs) - self._z0) * inv - 0.5) + 1)
-        if c0 >= c1 or r0 >= r1:
-            return None
-        return r0, r1, c0, c1
+        return (math.ceil(min(zs) * inv - 0.5), math.floor(max(zs) * inv - 0.5) + 1,
+                math.ceil(min(xs) * inv - 0.5), math.floor(max(xs) * inv - 0.5) + 1)
 
     # ------------------------------------------------------------------------------- scrolling
 
@@ -372,6 +535,7 @@ class OccupancyGrid:
                 shifted[max(0, -d_row):n - max(0, d_row), max(0, -d_col):n - max(0, d_col)] = \
                     self._data[max(0, d_row):n - max(0, -d_row), max(0, d_col):n - max(0, -d_col)]
             self._data = shifted
+            self._flat = shifted.reshape(-1)
             self._x0 += d_col * self.cell
             self._z0 += d_row * self.cell
             self._row_centres = self._z0 + (np.arange(self.n) + 0.5) * self.cell

@@ -241,3 +241,63 @@ def test_bad_arguments_are_rejected():
         grid.window_search((0.0, 0.0), x_direction=0)
     with pytest.raises(ValueError):
         grid.log_odds_values()
+
+
+def test_cached_sector_template_matches_the_per_cell_definition():
+    # The first sighting of a geometry takes the row-run path, the second builds a template, later
+    # ones reuse it (fast path on the grid, clipped path at its edges): all must give eq. 20's cells.
+    rng = np.random.default_rng(21)
+    for _ in range(40):
+        grid = OccupancyGrid(n=30, cell=0.25, origin=tuple(rng.uniform(-2, 2, 2)))
+        p = tuple(rng.uniform(-1, 8, 2))
+        args = (rng.uniform(-4, 8), rng.uniform(0.02, 1.2), rng.uniform(0, 6), rng.random() < 0.8,
+                rng.uniform(1, 7))
+        free, occupied = brute_force_sector(grid, p, *args)
+        for sighting in range(3):
+            (fr, fc), (orow, ocol) = grid.sector_cells(p, *args)
+            assert set(zip(fr.tolist(), fc.tolist())) == free, sighting
+            assert set(zip(orow.tolist(), ocol.tolist())) == occupied, sighting
+        assert grid._templates  # the template path was taken
+        # A shorter range of the same beam reuses the template as a shorter prefix.
+        shorter = (args[0], args[1], args[2] / 2, args[3], args[4] / 2)
+        free, occupied = brute_force_sector(grid, p, *shorter)
+        grid.sector_cells(p, *shorter)
+        (fr, fc), (orow, ocol) = grid.sector_cells(p, *shorter)
+        assert set(zip(fr.tolist(), fc.tolist())) == free
+        assert set(zip(orow.tolist(), ocol.tolist())) == occupied
+
+
+def test_template_path_updates_like_the_row_run_path():
+    # Same beams, twice each on a fresh grid: the second pass uses templates; the maps agree, in
+    # both modes, and the template cache stays bounded.
+    beams = [((25.03, 20.07), math.radians(a), math.radians(5.0), 13.0) for a in (0, 30, 90, 200)]
+    for mode in ("ideal", "logodds"):
+        once, thrice = OccupancyGrid(mode=mode), OccupancyGrid(mode=mode)
+        for beam in beams:
+            once.update_beam(*beam)
+            thrice.sector_cells(*beam)
+            thrice.sector_cells(*beam)
+            thrice.update_beam(*beam)
+        assert len(thrice._templates) == len(beams)
+        assert np.array_equal(once.states(), thrice.states())
+        if mode == "logodds":
+            assert np.allclose(once.log_odds_values(), thrice.log_odds_values())
+    grid = OccupancyGrid(n=50, cell=0.1)
+    for k in range(200):
+        for _ in range(2):
+            grid.update_beam((2.5, 0.5), 0.01 * k, 0.1, 1.0)
+    from aop.plants.grid import TEMPLATE_CACHE_SIZE
+    assert len(grid._templates) <= TEMPLATE_CACHE_SIZE
+
+
+def test_simultaneous_echo_beats_pass_on_the_template_path():
+    grid = OccupancyGrid(n=100, cell=0.1, origin=(0.0, 0.0))
+    for _ in range(2):  # warm the templates
+        grid.sector_cells((1.05, 5.05), math.pi / 2, math.radians(3.0), 4.0)
+        grid.sector_cells((1.05, 5.05), math.pi / 2, math.radians(3.0), 7.0)
+    grid.update_beams(np.array([[1.05, 5.05], [1.05, 5.05]]), [math.pi / 2, math.pi / 2],
+                      math.radians(3.0), [7.0, 4.0], [True, True])
+    assert grid._templates
+    assert grid.state_at(5.05, 5.05) == OCCUPIED
+    grid.update_beam((1.05, 5.05), math.pi / 2, math.radians(3.0), 7.0)
+    assert grid.state_at(5.05, 5.05) == FREE
