@@ -1,0 +1,293 @@
+"""The pilot's primitive actions (agents/pilot.aop): the cooperative guidance of §4.3 the AOP way (§5).
+
+The decisions live in pilot.aop: `check.data&go` = `assess.maneuvers` (perceive, consult the mapper
+when needed, update the beliefs on the safety of each maneuver) then `keep.maneuvering`, whose ELSE
+priorities pick the maneuver believed safe. These functions are the numbers behind the decisions,
+with the same laws and the same input derivation as the reference pilot (agents/cooperative.py,
+agents/automaton.py):
+
+- `perceive`: the sonar `data` as a `Percept`; the terrain-following command (the scenario's law);
+  the forward obstacle; whether the mapper must be asked and where (`reference.coordinates`): on a
+  far forward obstacle in q0 (input 1), and about the reference point in q1, q2 and q3;
+- `update.safety`: the Fig. 7 input symbol (`automaton.input_symbol`) from the percepts and the
+  mapper's answer to *this* sample's query; the reference point kept as the reference pilot keeps
+  it; the transition δ(state, symbol) believed as "the next state's maneuver is safe, every other
+  unsafe" (tf1/pursuit pilots only ever believe follow.terrain safe);
+- the maneuvers: q0 `follow.terrain` = the terrain-following law; q1 `investigate.terrain` and q2
+  `careful.terrain.following` = the law when the mapper reports free space over the reference, else
+  max(TF, LOS to it); q3 `collision.avoidance.near.terrain` = max(TF, LOS to the reference point)
+  (pure LOS on the sample it starts from q0 by input 5). Each sends its command to the plant over the
+  command channel (it crosses the link to the plant's transputer) and, in q1 with a steerable
+  forward sounder (test 7), the beam's commanded angle.
+
+In the AOP version the maneuver run at a sample is the one the beliefs just updated make safe: the
+automaton's *next* state. Every sample is traced as kind "pilot" (symbol, state, command) and each
+state change as kind "state"; `PilotEnvironment.states` logs (time, state) for `state_time_s`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from aop.runtime.bindings import Actions
+
+from .automaton import (ATTENTION, CLEAR, COLLISION_AVOIDANCE, FAR_OBSTACLE, FIG7, NEAR_OBSTACLE, NO_INPUT,
+                        PASSED_REFERENCE, SURVEY, TERRAIN_FOLLOWING, Percepts, input_symbol)
+from .cooperative import Percept, TerrainFollowingPilot
+from .guidance import los_target
+
+actions = Actions("pilot")
+
+MANEUVERS = {TERRAIN_FOLLOWING: "follow.terrain", SURVEY: "investigate.terrain",
+             ATTENTION: "careful.terrain.following", COLLISION_AVOIDANCE: "collision.avoidance.near.terrain"}
+OTHER_MANEUVERS = ("cruise.at.constant.depth", "emerge")
+
+
+@dataclass
+class PilotEnvironment:
+    """What the pilot's actions work on.
+
+    `laws`: a reference-pilot object giving the laws (TF, LOS, bounds, the carriage's speed) for the
+    scenario's platform and law; `cooperative`: False for tf1/pursuit; `command_channel`: the kernel
+    channel to the plant's actuator driver; `make_command(value, beam_deg)`: the message it carries;
+    `steerable`, `beam_limits_deg`: the forward sounder's motor (test 7). The rest is the pilot's
+    working memory between its actions and the state log.
+    """
+
+    laws: TerrainFollowingPilot
+    cooperative: bool
+    command_channel: Any
+    make_command: Any
+    steerable: bool = False
+    beam_limits_deg: tuple[float, float] = (0.0, 180.0)
+    state: str = TERRAIN_FOLLOWING
+    reference: tuple[float, float] | None = None
+    states: list[tuple[float, str]] = field(default_factory=lambda: [(0.0, TERRAIN_FOLLOWING)])
+    samples: int = 0
+    sent_sample: int = -1
+    # per sample
+    percept: Percept | None = None
+    tf: float = 0.0
+    forward: tuple[float, float] | None = None
+    query_time: float = math.nan
+    mapper_free: bool | None = None
+    answer: Any = None
+    symbol: int = NO_INPUT
+    pure_los: bool = False
+    los_point: tuple[float, float] | None = None
+
+
+@actions.primitive("perceive", instructions=2500)
+def perceive(ctx) -> bool:
+    """Read `data`; compute the terrain-following command; decide whether to ask the mapper."""
+    env: PilotEnvironment = ctx.env
+    data = ctx.belief("data")
+    if data is None:
+        return False
+    laws = env.laws
+    percept = Percept(data.x, data.z, data.theta, data.z_rate, np.asarray(data.ranges),
+                      np.asarray(data.echo), np.asarray(data.mount_deg))
+    env.percept = percept
+    env.samples += 1
+    env.tf, _ = laws.terrain_following(percept)
+    env.forward = laws.forward_point(percept) if laws.forward_looking(percept) else None
+    env.answer, env.mapper_free, env.query_time = None, None, math.nan
+    origin = None
+    if env.cooperative:
+        if env.state != TERRAIN_FOLLOWING and env.reference is not None:
+            origin = env.reference                                   # q1, q2, q3: about the reference
+        elif env.state == TERRAIN_FOLLOWING and env.forward is not None:
+            fan = laws.fan(percept)
+            if fan.forward_echo and laws.params.collision_range <= fan.forward < laws.params.survey_range:
+                origin = env.forward                                 # input 1: about the obstacle
+    if origin is not None:
+        ctx.believe("reference.coordinates", (float(origin[0]), float(origin[1])))
+    needed = "needed" if origin is not None else "unneeded"
+    if ctx.belief("mapper.query") != needed:
+        ctx.believe("mapper.query", needed)
+    return True
+
+
+@actions.primitive("prepare.query", instructions=100)
+def prepare_query(ctx) -> bool:
+    """Remember when this sample's query went out: only an answer believed since counts."""
+    ctx.env.query_time = ctx.now
+    return True
+
+
+@actions.primitive("go.on", instructions=20)
+def go_on(ctx) -> bool:
+    """No consultation this sample."""
+    return True
+
+
+def _fresh_answer(ctx, env: PilotEnvironment) -> Any:
+    """The mapper's window result believed since this sample's query (None: not asked, or timed out)."""
+    if math.isnan(env.query_time):
+        return None
+    record = ctx.mind.beliefs.records.get("highest.obstacle")
+    if record is None or record.time < env.query_time or record.source != "mapper":
+        return None
+    return record.value
+
+
+@actions.primitive("update.safety", instructions=3000)
+def update_safety(ctx) -> bool:
+    """Fig. 7 as belief updating: the input symbol, the reference point, the safe maneuver."""
+    env: PilotEnvironment = ctx.env
+    if env.percept is None:
+        return False
+    laws, percept, state = env.laws, env.percept, env.state
+    if not env.cooperative:
+        next_state, symbol = TERRAIN_FOLLOWING, NO_INPUT
+    else:
+        answer = _fresh_answer(ctx, env)
+        env.answer = answer
+        env.mapper_free = None if answer is None else bool(answer.found and answer.free_over)
+        fan = laws.fan(percept)
+        reference = env.reference if state != TERRAIN_FOLLOWING else None
+        percepts = Percepts(
+            forward_range=fan.forward, forward_echo=fan.forward_echo,
+            forward_looking=laws.forward_looking(percept),
+            mapper_free=env.mapper_free,
+            reference_distance=None if reference is None else
+            math.hypot(reference[0] - percept.x, reference[1] - percept.z),
+            passed_reference=reference is not None and percept.x > reference[0])
+        symbol = input_symbol(state, percepts, laws.params.survey_range, laws.params.collision_range)
+        forward = env.forward
+        env.pure_los, env.los_point = False, None
+        # The reference point, kept exactly as the reference pilot keeps it (agents/cooperative.py).
+        if state == TERRAIN_FOLLOWING:
+            if symbol == FAR_OBSTACLE and forward is not None:
+                env.reference = (answer.x, answer.z) if answer is not None and answer.found else forward
+            elif symbol == NEAR_OBSTACLE and forward is not None:
+                env.reference, env.pure_los = forward, True
+        elif state in (SURVEY, ATTENTION):
+            if symbol == NEAR_OBSTACLE and forward is not None:
+                env.reference = _steeper(laws, percept, env.reference, forward)
+            elif symbol == PASSED_REFERENCE:
+                env.reference = None
+            else:
+                point = (answer.x, answer.z) if answer is not None and answer.found else env.reference
+                if symbol == CLEAR:
+                    env.reference = point
+                env.los_point = point
+        else:
+            if symbol == PASSED_REFERENCE:
+                env.reference = None
+            else:
+                if answer is not None and answer.found:
+                    env.reference = (answer.x, answer.z)
+                if forward is not None and fan.forward < laws.params.survey_range:
+                    env.reference = _steeper(laws, percept, env.reference, forward)
+        next_state = FIG7.step(state, symbol)
+        if next_state != TERRAIN_FOLLOWING and env.reference is None:
+            next_state = TERRAIN_FOLLOWING          # nothing to survey or avoid without a reference
+    env.symbol = symbol
+    safe = MANEUVERS[next_state]
+    for maneuver in (*MANEUVERS.values(), *OTHER_MANEUVERS):
+        value = "safe" if maneuver == safe else "unsafe"
+        if ctx.belief(maneuver) != value:
+            ctx.believe(maneuver, value)
+    if next_state != env.state:
+        env.state = next_state
+        env.states.append((ctx.now, next_state))
+        ctx.emit("state", state=next_state, symbol=symbol, previous=state)
+    return True
+
+
+def _steeper(laws: TerrainFollowingPilot, percept: Percept, reference, forward):
+    """The reference, replaced by the forward obstacle when its LOS is steeper (§4.3, q3)."""
+    if reference is None or laws.los(percept, forward)[0] > laws.los(percept, reference)[0]:
+        return forward
+    return reference
+
+
+def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
+    """Send the command for `angle` (θref, or the carriage's speed) and the steerable beam's angle."""
+    if env.sent_sample == env.samples:
+        return True        # the standing commitments re-run the maneuver: one command per sample
+    env.sent_sample = env.samples
+    laws = env.laws
+    value = angle if laws.platform == "vehicle" else laws.speed_for(angle)
+    beam = _beam_command(env) if env.steerable else math.nan
+    ctx.emit("pilot", maneuver=maneuver, state=env.state, symbol=env.symbol, command=round(value, 6),
+             target=None if target is None else [round(v, 6) for v in target],
+             mapper_free=env.mapper_free)
+    yield env.command_channel.write(env.make_command(value, beam))
+    return True
+
+
+def _beam_command(env: PilotEnvironment) -> float:
+    """Test 7: in survey the forward beam looks at the reference's LOS target; otherwise nominal."""
+    laws, percept = env.laws, env.percept
+    nominal = laws.layout.nominal_deg[laws.layout.forward]
+    if env.state != SURVEY or env.reference is None:
+        return nominal
+    tx, tz = los_target(*env.reference, laws.params.z0)
+    world = math.degrees(math.atan2(tx - percept.x, tz - percept.z))
+    low, high = env.beam_limits_deg
+    return float(min(high, max(low, world - math.degrees(percept.theta))))
+
+
+def _toward_reference(env: PilotEnvironment) -> tuple[float, Any]:
+    """max(TF, LOS to the reference − z0) and the LOS target (TF alone without a reference)."""
+    point = env.los_point or env.reference
+    if point is None:
+        return env.tf, None
+    los, target = env.laws.los(env.percept, point)
+    return max(env.tf, los), target
+
+
+@actions.primitive("follow.terrain", instructions=1500)
+def follow_terrain(ctx):
+    """q0: the terrain-following law of the scenario (tf1 §4.1 or pursuit §4.2)."""
+    env: PilotEnvironment = ctx.env
+    if env.percept is None:
+        return False
+    return (yield from _send(ctx, env, env.tf, "follow.terrain"))
+
+
+@actions.primitive("investigate.terrain", instructions=1500)
+def investigate_terrain(ctx):
+    """q1 survey: follow the terrain if the mapper reports free space, else max(TF, LOS)."""
+    env: PilotEnvironment = ctx.env
+    angle, target = (env.tf, None) if env.mapper_free else _toward_reference(env)
+    return (yield from _send(ctx, env, angle, "investigate.terrain", target))
+
+
+@actions.primitive("careful.terrain.following", instructions=1500)
+def careful_terrain_following(ctx):
+    """q2 attention: the survey's course of action with what the map already knows."""
+    env: PilotEnvironment = ctx.env
+    angle, target = (env.tf, None) if env.mapper_free else _toward_reference(env)
+    return (yield from _send(ctx, env, angle, "careful.terrain.following", target))
+
+
+@actions.primitive("collision.avoidance.near.terrain", instructions=1500)
+def collision_avoidance_near_terrain(ctx):
+    """q3: turn up by max(LOS to the reference point, TF); pure LOS on entering from q0 (input 5)."""
+    env: PilotEnvironment = ctx.env
+    if env.pure_los and env.reference is not None:
+        angle, target = env.laws.los(env.percept, env.reference)
+    else:
+        angle, target = _toward_reference(env)
+    return (yield from _send(ctx, env, angle, "collision.avoidance.near.terrain", target))
+
+
+@actions.primitive("cruise.at.constant.depth", instructions=500)
+def cruise_at_constant_depth(ctx):
+    """Hold the present depth: a level pitch command (zero transversal speed for the carriage)."""
+    env: PilotEnvironment = ctx.env
+    return (yield from _send(ctx, env, env.laws.params.trim_pitch, "cruise.at.constant.depth"))
+
+
+@actions.primitive("emerge", instructions=500)
+def emerge(ctx):
+    """Climb away from the terrain at the steepest allowed angle."""
+    env: PilotEnvironment = ctx.env
+    return (yield from _send(ctx, env, env.laws.params.pitch_limit, "emerge"))

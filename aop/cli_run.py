@@ -1,0 +1,162 @@
+"""`aop run SCENARIO` (and `aop-run`): run a scenario, print a short summary, write outputs.
+
+    aop run SCENARIO [--terrain CSV] [--seed N] [--duration S] [--fault SPEC]... [--trace OUT.jsonl]
+                     [--summary OUT.json] [--rerun OUT.rrd] [--no-progress]
+    aop run --list
+
+SCENARIO is a scenario TOML file or the name of a bundled one. Exit status 0 when the run finished
+(a collision is a result), 2 for bad input with one `error: ...` line per problem on stderr, 130
+when interrupted (Ctrl-C); no output file is left by a run that did not finish. docs/running.md
+describes the outputs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
+
+
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def register(subparsers) -> None:
+    """Add the `run` subcommand to the `aop` command line."""
+    parser = subparsers.add_parser(
+        "run", help="run a scenario (a TOML file or a bundled name)",
+        description="Run a scenario: the agents on their transputers closing the loop around the plant. "
+                    "Prints a short summary; exit 0 when the run finished (a collision is a result), "
+                    "2 for bad input.")
+    parser.add_argument("scenario", nargs="?", metavar="SCENARIO",
+                        help="a scenario .toml file, or a bundled name (see --list)")
+    parser.add_argument("--list", action="store_true", help="print the bundled scenario names and exit")
+    parser.add_argument("--terrain", metavar="CSV", help="replace the terrain by a CSV file (header x,depth)")
+    parser.add_argument("--seed", type=_seed, metavar="N", help="root seed (non-negative integer)")
+    parser.add_argument("--duration", type=_duration, metavar="S", help="simulated seconds to run")
+    parser.add_argument("--fault", action="append", metavar="SPEC", help="inject a fault (not available yet)")
+    parser.add_argument("--trace", metavar="OUT.jsonl", help="write the trace (JSON Lines)")
+    parser.add_argument("--summary", metavar="OUT.json", help="write the summary (JSON)")
+    parser.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording (not available yet)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.set_defaults(func=run_command)
+
+
+def _errors(lines: list[str]) -> int:
+    for line in lines:
+        print(line if line.startswith("error: ") or ": error: " in line else f"error: {line}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run `aop run` with parsed `args`; returns the exit status."""
+    from aop.lang.diagnostics import DiagnosticError
+    from aop.plants.errors import InputError
+    from aop.scenario import ScenarioError, bundled_names, load
+    from aop.scenario.build import RunInputError
+
+    if args.list:
+        for name in bundled_names():
+            print(name)
+        return EXIT_OK
+    problems = []
+    if args.rerun is not None:
+        problems.append("error: --rerun is not available yet")
+    if args.fault:
+        problems.append("error: --fault is not available yet")
+    if args.scenario is None:
+        problems.append("error: give a SCENARIO (a .toml file or a bundled name; see 'aop run --list')")
+    if problems:
+        return _errors(problems)
+    try:
+        scenario = load(args.scenario)
+        overrides: dict[str, object] = {}
+        if args.seed is not None:
+            overrides["seed"] = args.seed
+        if args.duration is not None:
+            overrides["duration_s"] = args.duration
+        if args.terrain is not None:
+            overrides["terrain.csv"] = str(Path(args.terrain).absolute())
+        if overrides:
+            scenario = scenario.with_overrides(overrides)
+    except ScenarioError as error:
+        return _errors([p.render() for p in error.problems])
+    return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError))
+
+
+def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
+    from aop.lang.diagnostics import DiagnosticError
+    from aop.scenario.progress import ProgressBar
+    from aop.scenario.runner import run_scenario
+
+    bar = ProgressBar(sys.stderr, f"{scenario.name} ") if not args.no_progress and sys.stderr.isatty() else None
+    try:
+        result = run_scenario(scenario, trace_path=args.trace, summary_path=args.summary, progress=bar)
+    except KeyboardInterrupt:
+        if bar:
+            bar.close()
+        print("error: interrupted; no output file was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as error:
+        if bar:
+            bar.close()
+        where = error.filename or ""
+        return _errors([f"error: cannot write {where}: {error.strerror or error}"])
+    except bad_input as error:
+        if bar:
+            bar.close()
+        if isinstance(error, DiagnosticError):
+            for d in error.diagnostics:
+                print(d.render(), file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if hasattr(error, "problems"):
+            return _errors([p.render() for p in error.problems])
+        if hasattr(error, "items") and not hasattr(error, "render"):
+            return _errors(str(error).splitlines())
+        return _errors([error.render()])
+    if bar:
+        bar.close()
+    print(format_summary(result.summary))
+    return EXIT_OK
+
+
+def format_summary(summary: dict) -> str:
+    """A few aligned lines for a person: outcome, clearance, altitude, fluttering, states, messages."""
+    if summary["collided"]:
+        outcome = f"COLLIDED at t = {summary['collision_time_s']:.1f} s"
+    else:
+        outcome = "no collision"
+    states = ", ".join(f"{k} {v:.1f} s" for k, v in summary["state_time_s"].items()) or "-"
+    rows = [
+        ("scenario", f"{summary['scenario']} (seed {summary['seed']})"),
+        ("outcome", f"{outcome} after {summary['sim_time_s']:.1f} s, {summary['distance_m']:.1f} m travelled"),
+        ("min clearance", f"{summary['min_clearance_m']:.2f} m"),
+        ("mean altitude", f"{summary['mean_altitude_m']:.2f} m (rms error {summary['altitude_rms_error_m']:.2f} m)"),
+        ("pitch reversals", str(summary["pitch_reversals"])),
+        ("time per state", states),
+        ("messages", f"{summary['messages']} ({summary['deadline_misses']} deadline misses)"),
+        ("realtime factor", f"{summary['realtime_factor']:.0f}x ({summary['wall_time_s']:.2f} s wall)"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)

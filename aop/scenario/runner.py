@@ -1,0 +1,193 @@
+"""Run a scenario: build it, run the kernel to the end (or a collision), compute the summary, and
+write the trace and the summary atomically.
+
+    from aop.scenario import load
+    from aop.scenario.runner import run_scenario
+    result = run_scenario(load("sim-steep-cooperative"), trace_path="run.jsonl", summary_path="run.json")
+    result.summary["min_clearance_m"], result.trajectory["z"]
+
+The trace holds agent-level events only (`TRACE_KINDS`; docs/running.md lists their fields): the
+kernel's own rendezvous, timer, link and process events are left out, so a trace reads as what the
+agents did and costs little. Its SHA-256 is computed as it is written, whether or not a file is
+asked for, and is the summary's `trace_sha256`.
+
+Outputs: each file is written under a temporary name in its own folder and renamed into place only
+when the whole run succeeded, so a failed or interrupted run (Ctrl-C) leaves no output file at all —
+not even a partial trace — and an older file of the same name is kept.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from aop.runtime import StopReason, Trace
+from aop.scenario import metrics
+from aop.scenario.build import BuiltSystem, build
+from aop.scenario.schema import Scenario
+
+TRACE_KINDS = frozenset({"send", "receive", "belief", "forget", "commit", "refuse", "drop", "done",
+                         "action", "state", "pilot", "sample", "collision", "fault", "deadline_miss"})
+"""The event kinds a run's trace holds (agent level); every other kind is dropped before encoding."""
+
+SUMMARY_KEYS = ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "distance_m",
+                "collided", "collision_time_s", "min_clearance_m", "mean_altitude_m",
+                "altitude_rms_error_m", "pitch_reversals", "messages", "deadline_misses",
+                "state_time_s", "faults", "trace_sha256")
+
+PROGRESS_INTERVAL_S = 1.0    # simulated seconds between progress reports
+
+
+class RunFailure(RuntimeError):
+    """The simulation itself failed (a deadlock or a process error): a bug, not bad input."""
+
+
+class AgentTrace(Trace):
+    """A Trace that records only the kinds in `kinds` (DESIGN.md: choose what the run's trace holds)."""
+
+    def __init__(self, stream=None, keep: bool = False, kinds: frozenset[str] = TRACE_KINDS):
+        super().__init__(stream=stream, keep=keep)
+        self.kinds = kinds
+
+    def record(self, t: float, kind: str, fields: dict) -> dict | None:  # type: ignore[override]
+        if kind not in self.kinds:
+            return None
+        return super().record(t, kind, fields)
+
+
+@dataclass
+class RunResult:
+    """What a run gives: the summary dict (DESIGN.md §6 keys), the true trajectory (arrays t, x, z,
+    pitch), the maneuver-state log, the built system (for inspection) and the trace recorder."""
+
+    summary: dict[str, Any]
+    trajectory: dict[str, np.ndarray]
+    states: list[tuple[float, str]]
+    built: BuiltSystem
+    trace: AgentTrace = field(repr=False)
+
+
+class _AtomicFile:
+    """A binary file written under a temporary name beside `path`, renamed into place by `commit`."""
+
+    def __init__(self, path: str | os.PathLike[str]):
+        self.path = Path(path)
+        folder = self.path.parent if str(self.path.parent) else Path(".")
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
+        self.tmp = Path(tmp)
+        self.file = os.fdopen(fd, "wb")
+
+    def commit(self) -> None:
+        self.file.close()
+        os.replace(self.tmp, self.path)
+
+    def discard(self) -> None:
+        if not self.file.closed:
+            self.file.close()
+        self.tmp.unlink(missing_ok=True)
+
+
+def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | None = None,
+                 summary_path: str | os.PathLike[str] | None = None,
+                 progress: Callable[[float, float, float], None] | None = None,
+                 keep_trace: bool = False) -> RunResult:
+    """Run `scenario` to `duration_s` or its first collision and return the RunResult.
+
+    `trace_path` / `summary_path`: files to write (atomically, only on success). `progress(sim_time,
+    duration, wall_elapsed)` is called about every simulated second. `keep_trace=True` keeps the
+    events in memory (`result.trace.events`). Raises the bad-input errors of `build` (InputError,
+    DiagnosticError, RunInputError, ScenarioError), OSError for an output that cannot be written
+    (before the run starts), RunFailure if the simulation deadlocks; KeyboardInterrupt passes
+    through after the temporary files are removed.
+    """
+    outputs: list[_AtomicFile] = []
+    try:
+        trace_file = _AtomicFile(trace_path) if trace_path is not None else None
+        if trace_file is not None:
+            outputs.append(trace_file)
+        summary_file = _AtomicFile(summary_path) if summary_path is not None else None
+        if summary_file is not None:
+            outputs.append(summary_file)
+        trace = AgentTrace(stream=trace_file.file if trace_file else None, keep=keep_trace)
+        built = build(scenario, trace)
+        wall_start = time.perf_counter()
+        _run_kernel(built, progress, wall_start)
+        wall = time.perf_counter() - wall_start
+        summary = summarize_run(built, trace, wall)
+        if summary_file is not None:
+            summary_file.file.write((json.dumps(summary, indent=2, sort_keys=False) + "\n").encode("utf-8"))
+        for output in outputs:
+            output.commit()
+        outputs.clear()
+        pilot = built.pilot
+        return RunResult(summary, built.world.trajectory(), list(pilot.states) if pilot else [], built, trace)
+    finally:
+        for output in outputs:
+            output.discard()
+
+
+def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
+    """Run the kernel in slices of PROGRESS_INTERVAL_S simulated seconds up to the duration."""
+    duration = built.scenario.duration_s
+    kernel = built.kernel
+    t = 0.0
+    while t < duration:
+        t = min(duration, t + PROGRESS_INTERVAL_S)
+        result = kernel.run(until=t)
+        if result.reason is StopReason.STOPPED:
+            break
+        if result.reason is StopReason.DEADLOCK:
+            raise RunFailure(f"the simulation deadlocked: {result.message}")
+        if progress is not None:
+            progress(kernel.now, duration, time.perf_counter() - wall_start)
+    if progress is not None:
+        progress(kernel.now, duration, time.perf_counter() - wall_start)
+
+
+def summarize_run(built: BuiltSystem, trace: Trace, wall_time_s: float) -> dict[str, Any]:
+    """The summary of a finished run, with every key of DESIGN.md §6 (docs/running.md, docs/metrics.md)."""
+    scenario, world, terrain = built.scenario, built.world, built.terrain
+    trajectory = world.trajectory()
+    pilot = built.pilot
+    states = pilot.states if pilot is not None else []
+    m = metrics.summarize(trajectory["t"], trajectory["x"], trajectory["z"], trajectory["pitch"],
+                          altitude=terrain.altitude, distance=terrain.distance,
+                          reference_altitude_m=scenario.guidance.z0_m,
+                          states=[s for _, s in states], state_times=[t for t, _ in states],
+                          hull_radius_m=scenario.plant.hull_radius_m)
+    sim_time = float(m["sim_time_s"])
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "seed": scenario.seed,
+        "sim_time_s": sim_time,
+        "wall_time_s": wall_time_s,
+        "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else math.inf,
+        **{k: m[k] for k in ("distance_m", "collided", "collision_time_s", "min_clearance_m",
+                             "mean_altitude_m", "altitude_rms_error_m", "pitch_reversals", "state_time_s")},
+        "messages": built.system.messages,
+        "deadline_misses": built.system.deadline_misses,
+        "faults": [],
+        "trace_sha256": trace.sha256(),
+    }
+    return {key: _json_ready(summary[key]) for key in SUMMARY_KEYS}
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    return value
