@@ -96,7 +96,8 @@ def test_the_client_printer_example_settles_the_request():
     kinds = {e["kind"] for e in trace}
     assert {"tick", "receive", "send", "belief", "commit", "drop", "action", "done"} <= kinds
     performatives = [e["msg"]["performative"] for e in trace.of_kind("send")]
-    assert performatives == ["INFORM", "REQUEST", "INFORM", "UNREQUEST"]
+    assert performatives == ["INFORM", "REQUEST", "INFORM", "UNREQUEST", "INFORM"]
+    assert client.believes("job.cancelled", True)
 
 
 def test_the_printer_refuses_a_job_it_lacks_paper_for():
@@ -116,3 +117,37 @@ def test_the_same_seed_gives_byte_identical_traces():
         system.run(until=1.0)
         return trace.to_jsonl_bytes()
     assert run(3) == run(3)
+
+
+SHOP = Path(__file__).resolve().parent.parent / "examples" / "shop"
+
+
+def _shop(budget: float | None = None, trace: Trace | None = None) -> System:
+    from aop.lang import load_programs
+    programs = load_programs([SHOP / "customer.aop", SHOP / "shopkeeper.aop"])
+    specs = [AgentSpec(a, None, lines=p.lines,
+                       beliefs={"budget": budget} if budget is not None and a.name == "customer" else None)
+             for p in programs for a in p.agents]
+    return System(Kernel(trace=trace), specs)
+
+
+def test_the_shop_example_sells_bread_within_budget():
+    trace = Trace()
+    system = _shop(trace=trace)
+    system.run(until=4.0)
+    customer, shopkeeper = system.agents["customer"].mind, system.agents["shopkeeper"].mind
+    assert customer.believes(("ordered", "bread"))
+    assert customer.belief(("price", "bread")) == 2.5
+    assert customer.believes(("delivered", "bread")) and not customer.believes(("cancelled", "bread"))
+    assert shopkeeper.belief(("payment", "bread")) == 2.5
+    assert shopkeeper.beliefs.get(("payment", "bread")).source == "customer"
+    sent = [(e["msg"]["from"], e["msg"]["performative"]) for e in trace.of_kind("send")]
+    assert ("customer", "REQUEST") in sent and ("customer", "UNREQUEST") not in sent
+
+
+def test_the_shop_example_withdraws_the_request_over_budget():
+    system = _shop(budget=2.0)
+    system.run(until=4.0)
+    customer = system.agents["customer"].mind
+    assert customer.believes(("cancelled", "bread")) and not customer.believes(("delivered", "bread"))
+    assert system.agents["shopkeeper"].mind.belief(("payment", "bread")) is None

@@ -49,8 +49,8 @@ def action_term(action: Any) -> ast.Term:
         return action
     if isinstance(action, ast.Send):
         content = action.content if action.kind == "INFORM" else action_term(action.content)
-        value = action.value if action.value is not None else ast.Bool(True, action.span)
-        args = (action.to, content, value) if action.kind == "INFORM" else (action.to, content)
+        # INFORM without a value: INFORM(to, fact), whose value is the sender's belief when sent
+        args = (action.to, content) if action.value is None else (action.to, content, action.value)
         return ast.Compound(action.kind, args, action.span)
     if isinstance(action, ast.Refrain):
         return ast.Compound("REFRAIN", (action_term(action.action),), action.span)

@@ -6,7 +6,8 @@ module (agent.py) calls, in order:
 
 1. `take_messages(messages)` — express first (the mail box's order): INFORM updates beliefs (the
    sender as source) and fires INFORM rules, REQUEST fires REQUEST rules, REFRAIN adds a commitment
-   to the sender not to do the action, UNREQUEST drops the matching commitments to the sender;
+   to the sender not to do the action, UNREQUEST drops the matching commitments to the sender and
+   fires UNREQUEST rules;
 2. `fire_rules()` — the commitment rules without a message condition whose mental condition holds;
 3. `update_capabilities()` — recompute the capable actions from the beliefs and drop every held
    commitment no longer capable;
@@ -211,6 +212,7 @@ class Interpreter:
                     self.refrain(content, msg.sender)
             else:
                 self._unrequest(msg)
+                self._fire_message_rules("UNREQUEST", msg, content, None)
 
     def _fire_message_rules(self, kind: str, msg: Any, content: Any, value: Any) -> None:
         fired = False
@@ -456,7 +458,11 @@ class Interpreter:
                 else capable[int(self.rng.integers(len(capable)))]
             return (yield from self.run_value(pick))
         if type(action) is tuple and name in ("INFORM", "REQUEST", "UNREQUEST"):
-            content = (action[2], action[3]) if name == "INFORM" else action[2]
+            if name == "INFORM":
+                fact = action[2]
+                content = (fact, action[3] if len(action) > 3 else self.beliefs.value(fact, True))
+            else:
+                content = action[2]
             return (yield from self.send(name, action[1], content, "past", None, None, False))
         if type(action) is tuple and name == "REFRAIN":
             self.refrain(action[1], self.current_to())

@@ -125,8 +125,8 @@ class SendPlan(Plan):
         if self.kind == "INFORM":
             if self.value is not None:
                 value = self.value(env, beliefs)
-            else:
-                value = beliefs.value(content)
+            else:       # the sender's belief about the fact; a fact it holds no belief on: true
+                value = beliefs.value(content, True)
             content = (content, value)
         timeout = self.timeout(env, beliefs) if self.timeout is not None else None
         return (yield from it.send(self.kind, to, content, self.mode, timeout, self.reply, self.express))
