@@ -226,6 +226,7 @@ def write_atomically(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        os.chmod(tmp, 0o644)          # mkstemp makes it private; a golden file is for everyone to read
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -285,11 +286,12 @@ def scenario_events(scenario: Any, *, duration_s: float | None = None, seed: int
 
     `duration_s` and `seed` override the scenario's (keep golden runs short: a few seconds of
     simulated time), `overrides` are further dotted keys (`{"guidance.z0_m": 8.0}`), and `kinds`
-    keeps only events of those kinds (None: every event). Raises ScenarioError / RunInputError for
-    bad input, as `aop run` does.
+    keeps only events of those kinds (None: every event). The events are those `aop run --trace`
+    writes (`aop.scenario.runner.run_scenario`). Raises ScenarioError / RunInputError for bad input,
+    as `aop run` does.
     """
     from aop.scenario import Scenario, load
-    from aop.scenario.build import build
+    from aop.scenario.runner import run_scenario
 
     sc = scenario if isinstance(scenario, Scenario) else load(scenario)
     changes: dict[str, Any] = dict(overrides or {})
@@ -299,10 +301,7 @@ def scenario_events(scenario: Any, *, duration_s: float | None = None, seed: int
         changes["seed"] = int(seed)
     if changes:
         sc = sc.with_overrides(changes)
-    trace = Trace()
-    built = build(sc, trace)
-    built.kernel.run(until=sc.duration_s)
-    events = events_of(trace)
+    events = events_of(run_scenario(sc, keep_trace=True).trace.events)
     if kinds is not None:
         wanted = set(kinds)
         events = [e for e in events if e["kind"] in wanted]
