@@ -169,9 +169,20 @@ class SonarData:
     z_rate: float
 
     def to_trace(self) -> dict:
-        return {"time": _r(self.time), "ranges": [_r(v) for v in self.ranges], "echo": list(self.echo),
-                "mount_deg": [_r(v) for v in self.mount_deg], "x": _r(self.x), "z": _r(self.z),
-                "theta": _r(self.theta), "q": _r(self.q), "z_rate": _r(self.z_rate)}
+        """The ping as the trace shows it (computed once: a ping is traced several times)."""
+        cached = self.__dict__.get("_trace")
+        if cached is None:
+            cached = {"time": _r(self.time), "ranges": [_r(v) for v in self.ranges], "echo": list(self.echo),
+                      "mount_deg": [_r(v) for v in self.mount_deg], "x": _r(self.x), "z": _r(self.z),
+                      "theta": _r(self.theta), "q": _r(self.q), "z_rate": _r(self.z_rate)}
+            object.__setattr__(self, "_trace", cached)
+        return cached
+
+    @property
+    def payload_bytes(self) -> int:
+        """Wire size: one REAL64 per number, one byte per echo flag (links.payload_bytes' rules)."""
+        beams = len(self.ranges)
+        return 8 * 6 + beams * (8 + 1 + 8 + 8) + 4 * 4
 
 
 def _r(value: float) -> float:
@@ -241,6 +252,7 @@ class World:
             nav_kw = _split_params(scenario, ("navigation", "params"), nav_params, _VehicleFilterParams)[0]
             self.navigator = VehicleNavigator(params, nav.period_s, state, noise, **nav_kw)
             self.command_value = theta0                       # θref held until the next sample
+            self._measured = self._sensors.measure(state)
         else:
             section = plant.params
             carriage_kw = _split_params(scenario, ("plant", "carriage", "params"), dict(section.params),
@@ -302,10 +314,13 @@ class World:
         dt = self.period
         x_before, z_before = self.position
         if self.vehicle is not None:
-            estimate = self.estimate() if self.nav_enabled else None
-            theta, q = (estimate.theta, estimate.q) if estimate else (self.vehicle.pitch, self.vehicle.state.q)
+            # The autopilot reads the attitude sensors directly (pitch gauge, rate gyro), as an inner
+            # loop does; the filter's estimate serves the guidance. Without navigation: the truth.
+            theta, q = (self._measured[1], self._measured[2]) if self.nav_enabled else \
+                (self.vehicle.pitch, self.vehicle.state.q)
             elevator = self.autopilot.command(self.command_value, theta, q)
             self.vehicle.step(dt, elevator)
+            self._measured = self._sensors.measure(self.vehicle.state)
         else:
             self.carriage.command(self.command_value)
             self.carriage.step(dt)
@@ -321,7 +336,7 @@ class World:
     def _navigate(self) -> None:
         if self.vehicle is not None:
             self.navigator.predict(self.autopilot.elevator)
-            self.navigator.update(self._sensors.measure(self.vehicle.state))
+            self.navigator.update(self._measured)
         else:
             self.navigator.predict(self.carriage.state.vz_reference)
             self.navigator.update(self._encoders.measure(self.carriage.state))
@@ -604,7 +619,10 @@ def build(scenario: Scenario, trace: Any = None) -> BuiltSystem:
         specs.append(RuntimeAgentSpec(agent, modules[name], processor=name, environment=environments.get(name),
                                       name=name, period=spec.period_s, start=START_PHASE_S.get(name, 0.0),
                                       lines=lines))
-    system = System(kernel, specs, externals=["plant"], seed=seeds["agents"])
+    # The sonar operator's program always INFORMs the mapper (section 5); a scenario without one
+    # (tf1, pursuit) gets a passive port of that name that takes the messages and reads none.
+    externals = ["plant"] + [name for name in ("mapper",) if name not in scenario.agents]
+    system = System(kernel, specs, externals=externals, seed=seeds["agents"])
     port = system.external("plant")
     pilot_period = scenario.agents["pilot"].period_s or programs["pilot"][0].period.value \
         if "pilot" in scenario.agents else world.period * world.ping_every

@@ -60,6 +60,9 @@ class AgentTrace(Trace):
     def record(self, t: float, kind: str, fields: dict) -> dict | None:  # type: ignore[override]
         if kind not in self.kinds:
             return None
+        if kind == "receive":   # the message was traced in full when sent: name it by its id
+            msg = fields["msg"]
+            fields = {"id": msg.msg_id, "from": msg.sender, "to": msg.receiver}
         return super().record(t, kind, fields)
 
 

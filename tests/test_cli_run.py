@@ -1,0 +1,137 @@
+"""`aop run`: exit statuses, one-line errors, no output left behind, --list, the new user's command."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from aop.cli import main, run_main
+from aop.scenario import bundled_dir, bundled_names
+
+SHORT = ["--duration", "4", "--no-progress"]
+
+
+def run(capsys, *argv):
+    status = main(["run", *argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def error_lines(err: str) -> list[str]:
+    return [line for line in err.splitlines() if line.strip()]
+
+
+def test_list_prints_every_bundled_name(capsys):
+    status, out, err = run(capsys, "--list")
+    assert status == 0 and err == ""
+    assert out.split() == bundled_names() and len(bundled_names()) == 13
+
+
+def test_unknown_bundled_name_is_one_error_line(capsys):
+    status, out, err = run(capsys, "no-such-scenario", *SHORT)
+    assert status == 2 and out == ""
+    [line] = error_lines(err)
+    assert "no-such-scenario" in line and "error:" in line and "sim-steep-cooperative" in line
+
+
+def test_missing_scenario_file(capsys, tmp_path):
+    status, _, err = run(capsys, str(tmp_path / "nope.toml"), *SHORT)
+    assert status == 2
+    [line] = error_lines(err)
+    assert line.startswith(f"{tmp_path / 'nope.toml'}: error:") and "Traceback" not in err
+
+
+def test_scenario_file_error_names_file_and_line(capsys, tmp_path):
+    text = (bundled_dir() / "tank-test4.toml").read_text()
+    text = text.replace('mode = "cooperative"', 'mode = "tf2"')
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    line_no = next(i for i, line in enumerate(text.splitlines(), 1) if 'mode = "tf2"' in line)
+    status, _, err = run(capsys, str(bad), *SHORT)
+    assert status == 2
+    [line] = error_lines(err)
+    assert line.startswith(f"{bad}:{line_no}: error: guidance.mode")
+
+
+def test_bad_csv_terrain_is_located(capsys, tmp_path):
+    csv = tmp_path / "bed.csv"
+    csv.write_text("x,depth\n0,50\n10,abc\n")
+    trace = tmp_path / "t.jsonl"
+    status, _, err = run(capsys, "sim-smooth-pursuit", "--terrain", str(csv), "--trace", str(trace), *SHORT)
+    assert status == 2
+    [line] = error_lines(err)
+    assert line.startswith(f"{csv}:3: error:") and "depth" in line
+    assert list(tmp_path.iterdir()) == [csv]        # no trace, no temporary file
+
+
+@pytest.mark.parametrize("flag, value, word", [("--seed", "1.5", "--seed"), ("--seed", "-3", "--seed"),
+                                               ("--duration", "-1", "--duration"),
+                                               ("--duration", "soon", "--duration")])
+def test_bad_flag_values(capsys, flag, value, word):
+    status, _, err = run(capsys, "tank-test1", flag, value)
+    assert status == 2
+    [line] = error_lines(err)
+    assert line.startswith("error:") and word in line and value in line
+
+
+@pytest.mark.parametrize("flag", ["--rerun", "--fault"])
+def test_not_yet_available_flags(capsys, flag, tmp_path):
+    status, _, err = run(capsys, "tank-test1", flag, str(tmp_path / "x"), *SHORT)
+    assert status == 2
+    assert error_lines(err) == [f"error: {flag} is not available yet"]
+
+
+def test_unwritable_output_is_an_error_and_leaves_nothing(capsys, tmp_path):
+    summary = tmp_path / "out.json"
+    status, _, err = run(capsys, "tank-test1", "--summary", str(summary),
+                         "--trace", str(tmp_path / "missing" / "t.jsonl"), *SHORT)
+    assert status == 2 and "error: cannot write" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_aop_diagnostic_fails_the_run_with_its_location(capsys, tmp_path):
+    text = (bundled_dir() / "tank-test1.toml").read_text()
+    program = tmp_path / "pilot.aop"
+    source = (Path(__import__("aop.agents").agents.__path__[0]) / "pilot.aop").read_text()
+    program.write_text(source.replace("DO assess.maneuvers THEN", "DO asess.maneuvers THEN"))
+    text = text.replace('program = "pilot"', 'program = "./pilot.aop"')
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(text)
+    status, _, err = run(capsys, str(scenario), *SHORT)
+    assert status == 2 and f"{program}:" in err and "error:" in err and "Traceback" not in err
+
+
+def test_successful_run_prints_summary_and_writes_outputs(capsys, tmp_path):
+    trace, summary = tmp_path / "t.jsonl", tmp_path / "s.json"
+    status, out, err = run(capsys, "tank-test4", "--seed", "3", "--duration", "6", "--no-progress",
+                           "--trace", str(trace), "--summary", str(summary))
+    assert status == 0
+    for label in ("min clearance", "mean altitude", "pitch reversals", "time per state", "messages",
+                  "realtime factor"):
+        assert label in out
+    data = json.loads(summary.read_text())
+    assert data["seed"] == 3 and data["sim_time_s"] == pytest.approx(6.0)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.json", "t.jsonl"]
+
+
+def test_aop_run_is_aop_dash_run(capsys, tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    assert run_main(["tank-test2", "--duration", "3", "--no-progress", "--summary", str(a)]) == 0
+    assert main(["run", "tank-test2", "--duration", "3", "--no-progress", "--summary", str(b)]) == 0
+    sha = [json.loads(p.read_text())["trace_sha256"] for p in (a, b)]
+    assert sha[0] == sha[1]
+
+
+def test_new_user_runs_sim_steep_cooperative_in_a_subprocess(tmp_path):
+    exe = Path(sys.executable).with_name("aop")
+    result = subprocess.run([str(exe), "run", "sim-steep-cooperative", "--no-progress", "--duration", "30"],
+                            capture_output=True, text=True, cwd=tmp_path, timeout=120,
+                            env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    assert result.returncode == 0, result.stderr
+    assert "min clearance" in result.stdout and result.stderr == ""
+    assert list(tmp_path.iterdir()) == []
