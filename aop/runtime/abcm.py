@@ -22,7 +22,18 @@ each pair of agents, and a slow link to one agent does not hold up messages to a
 
 A reply (a message whose `reply_to` names a now/future message) is kept for the waiting handle, not
 put in the inbox; a reply that arrives after a now-type ask timed out goes to the inbox as an
-ordinary message. All agents must be added (`MessageBus.agent`) before the kernel first runs.
+ordinary message. All agents must be added (`MessageBus.agent`) and connected before the kernel
+first runs.
+
+Connections: `MessageBus(kernel)` (`connect="all"`) connects every pair of agents as they are added
+(a channel and a courier per ordered pair: n·(n-1) couriers). `MessageBus(kernel, connect="explicit")`
+connects only the pairs named with `bus.connect(a, b)` (both ways); a send to an agent the sender is
+not connected to raises RuntimeModelError. Order is preserved per connected pair either way.
+
+Arrivals: `port.pending` is the number of messages in the inbox not yet taken (what `take_all`
+would return), `port.arrivals` the number ever put there, and `port.on_arrival`, when set, is called
+with each message as it lands in the inbox (from the mail box process, in zero virtual time) — so a
+control module can skip asking its mail box when nothing has come, or sleep until something does.
 """
 
 from __future__ import annotations
@@ -30,7 +41,7 @@ from __future__ import annotations
 import enum
 from collections import deque
 from dataclasses import dataclass, replace
-from typing import Any, Generator
+from typing import Any, Callable, Generator
 
 from .channels import Input, Timeout, alt
 from .errors import RuntimeModelError
@@ -147,6 +158,9 @@ class AgentPort:
         self._ctl = self.kernel.channel(f"{name}.ctl")
         self._resp = self.kernel.channel(f"{name}.resp")
         self._count = 0
+        self.pending = 0           # messages in the inbox, not yet taken
+        self.arrivals = 0          # messages ever put in the inbox
+        self.on_arrival: Callable[[Message], None] | None = None   # called as each one lands there
 
     def _message(self, receiver: str, performative: Performative, content: Any, mode: Mode,
                  express: bool, reply_to: str | None) -> Message:
@@ -154,6 +168,11 @@ class AgentPort:
             raise RuntimeModelError(f"agent {self.name!r} sends to unknown agent {receiver!r} "
                                     f"(agents: {', '.join(sorted(self.bus.ports))})")
         self.bus.check_route(self.name, receiver)
+        if receiver != self.name and receiver not in self.bus._outgoing[self.name]:
+            raise RuntimeModelError(
+                f"agent {self.name!r} sends to {receiver!r} but is not connected to it: "
+                f"call bus.connect({self.name!r}, {receiver!r}) before the first run "
+                f"(or use MessageBus(kernel, connect='all'))")
         self._count += 1
         return Message(self.name, receiver, Performative(performative), content, mode, express,
                        f"{self.name}:{self._count}", reply_to, self.kernel.now)
@@ -205,11 +224,15 @@ class MessageBus:
 
     `agent(name)` places the mail box on the agent's processor (from the kernel's network placement,
     or `processor=`) and returns its AgentPort; spawn the control module yourself on
-    `port.processor`.
+    `port.processor`. `connect="all"` (default) connects every pair of agents as they are added;
+    `connect="explicit"` connects only the pairs given to `connect(a, b)`.
     """
 
-    def __init__(self, kernel: Kernel):
+    def __init__(self, kernel: Kernel, connect: str = "all"):
+        if connect not in ("all", "explicit"):
+            raise ValueError(f"connect must be 'all' or 'explicit', not {connect!r}")
         self.kernel = kernel
+        self.connect_mode = connect
         self.ports: dict[str, AgentPort] = {}
         self.messages_sent = 0
         self._incoming: dict[str, list] = {}
@@ -217,7 +240,8 @@ class MessageBus:
         self._routes_ok: set[tuple[str, str]] = set()
 
     def agent(self, name: str, processor: str | None = None) -> AgentPort:
-        """Register agent `name`, create its mail box process and its channels to every other agent."""
+        """Register agent `name` and create its mail box process; with `connect="all"` also its
+        channels to and from every agent already on the bus."""
         if name in self.ports:
             raise RuntimeModelError(f"agent {name!r} is already on the bus")
         if self.kernel.started:
@@ -230,13 +254,38 @@ class MessageBus:
         self.ports[name] = port
         self._incoming[name] = []
         self._outgoing[name] = {}
-        for other in list(self.ports):
-            if other != name:
-                self._connect(other, name)
-                self._connect(name, other)
+        if self.connect_mode == "all":
+            for other in list(self.ports):
+                if other != name:
+                    self._connect(other, name)
+                    self._connect(name, other)
         self.kernel.spawn(self._mailbox(port), name=f"{name}.mailbox", processor=processor,
                           priority=HIGH, daemon=True)
         return port
+
+    def connect(self, a: str, b: str, *, both: bool = True) -> None:
+        """Connect agent `a` to agent `b` (and `b` to `a` unless `both=False`): a channel to the
+        receiver's mail box and a courier on the sender's side, once per ordered pair (connecting
+        again is a no-op). A pair with no route over the links gets no channel; sending between
+        them raises NoRouteError. Connect before the kernel first runs."""
+        for name in (a, b):
+            if name not in self.ports:
+                raise RuntimeModelError(f"connect: unknown agent {name!r} "
+                                        f"(agents: {', '.join(sorted(self.ports))})")
+        if self.kernel.started:
+            raise RuntimeModelError(f"connect({a!r}, {b!r}) after the kernel started running; "
+                                    f"connect every pair before the first Kernel.run")
+        for sender, receiver in ((a, b), (b, a)) if both else ((a, b),):
+            if sender != receiver and receiver not in self._outgoing[sender]:
+                self._connect(sender, receiver)
+
+    def connected(self, a: str, b: str) -> bool:
+        """Whether agent `a` can send to agent `b` (itself always)."""
+        return a == b or b in self._outgoing[a]
+
+    def peers(self, name: str) -> set[str]:
+        """The agents `name` is connected to (a new set)."""
+        return set(self._outgoing[name])
 
     def check_route(self, a: str, b: str) -> None:
         """Raise NoRouteError if agents `a` and `b` cannot reach each other over the links."""
@@ -282,6 +331,10 @@ class MessageBus:
                 replies[msg.reply_to] = msg
             else:
                 (express_in if msg.express else ordinary_in).append(msg)
+                port.pending += 1
+                port.arrivals += 1
+                if port.on_arrival is not None:
+                    port.on_arrival(msg)
 
         while True:
             dests = list(outgoing.items())
@@ -306,6 +359,7 @@ class MessageBus:
                     batch = list(express_in) + list(ordinary_in)
                     express_in.clear()
                     ordinary_in.clear()
+                    port.pending = 0
                     yield resp.write(batch)
                 elif request[0] == "poll":
                     yield resp.write(replies.pop(request[1], None))

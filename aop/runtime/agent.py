@@ -60,9 +60,8 @@ class RuntimeAgent:
         self.deadline_misses = 0
         self.messages_sent = 0
         self.messages_received = 0
-        self.arrivals = 0                  # messages delivered to the mail box (counted by the bus)
-        self._taken = 0
-        self._connected = connected if connected is not None else set()
+        self.arrivals = 0                  # messages that reached the mail box's inbox
+        self._connected = connected        # None: ask the bus
         self._extra_beliefs = extra_beliefs
         self._queue: list = []             # (tick index, commitment) waiting for the actions process
         self._actions_waiting = False
@@ -110,7 +109,7 @@ class RuntimeAgent:
     def control_module(self) -> Generator:
         """Tick at the period: take messages, fire rules, update capabilities, hand the due
         commitments to the actions process, and charge the interpreter's CPU time."""
-        interp, kernel, period = self.interp, self.kernel, self.period
+        interp, kernel, period, port = self.interp, self.kernel, self.period, self.port
         costs = interp.costs
         k = 0
         idle_version = -1                  # mind version at the end of the last tick that did nothing
@@ -123,10 +122,9 @@ class RuntimeAgent:
             if trace is not None:
                 trace.emit("tick", agent=self.name, tick=k)
             messages = None
-            if (self.arrivals > self._taken or self._futures) and not self._port_held:
+            if (port.pending or self._futures) and not self._port_held:
                 self._port_held = True
-                if self.arrivals > self._taken:
-                    self._taken = self.arrivals
+                if port.pending:
                     messages = yield from self.port.take_all()
                 if self._futures:
                     yield from self._poll_futures()
@@ -201,11 +199,11 @@ class RuntimeAgent:
 
     def _can_sleep(self) -> bool:
         return (not self._queue and self._actions_waiting and not self._futures and not self._port_held
-                and self.arrivals == self._taken and not self.interp.replies
+                and not self.port.pending and not self.interp.replies
                 and not any(c.standing and c.kind == "do" for c in self.interp.commitments.held))
 
-    def message_arrived(self) -> None:
-        """Called by the bus when a message reaches this agent's mail box: wake a sleeping agent."""
+    def message_arrived(self, msg: Any = None) -> None:
+        """The port's `on_arrival` hook: a message reached the mail box's inbox; wake a sleeping agent."""
         self.arrivals += 1
         if self._sleeping:
             self._sleeping = False
@@ -275,7 +273,8 @@ class RuntimeAgent:
         """
         if not isinstance(to, str):
             raise RuntimeModelError(f"agent {self.name!r} sends {kind} to {to!r}, which is not an agent name")
-        if to != self.name and to not in self._connected:
+        if to != self.name and not (to in self._connected if self._connected is not None
+                                    else self.port.bus.connected(self.name, to)):
             raise RuntimeModelError(
                 f"agent {self.name!r} sends to {to!r} but has no channel to it: list {to!r} in the "
                 f"agent's talks_to (the system connects only agents that name each other in sends)")
@@ -287,8 +286,6 @@ class RuntimeAgent:
         yield from self._acquire_port()
         try:
             self.messages_sent += 1
-            if to == self.name:
-                self.message_arrived()
             current = interp.current
             request = current.request if current is not None else None
             if (kind == "INFORM" and request is not None and request.sender == to

@@ -22,7 +22,7 @@ in the agent's spec (`ctx.env` in a primitive), or as messages to an external po
 
 from __future__ import annotations
 
-from collections import Counter, deque
+from collections import Counter
 from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any, Callable, Generator, Iterable, Mapping, Sequence
@@ -31,7 +31,7 @@ import numpy as np
 
 from aop.lang import ast
 
-from .abcm import AgentPort, Message, MessageBus, Performative, _courier
+from .abcm import AgentPort, Message, MessageBus, Performative
 from .agent import RuntimeAgent
 from .bindings import Actions, check_bindings, registry_of
 from .compile import action_term, constant
@@ -64,68 +64,6 @@ class AgentSpec:
     lines: Sequence[str] | None = None
 
 
-class AgentBus(MessageBus):
-    """The ABCM/1 bus with connections made only where needed, counting deliveries per agent (so a
-    control module asks its mail box for messages only when some have arrived)."""
-
-    def __init__(self, kernel: Kernel):
-        super().__init__(kernel)
-        self.arrivals: dict[str, Callable[[], None]] = {}
-        self.connected: dict[str, set[str]] = {}
-
-    def agent(self, name: str, processor: str | None = None) -> AgentPort:
-        """Register `name` and its mail box, with no connections yet (see `connect`)."""
-        if name in self.ports:
-            raise RuntimeModelError(f"agent {name!r} is already on the bus")
-        if self.kernel.started:
-            raise RuntimeModelError(f"agent {name!r} added after the kernel started running")
-        net = self.kernel.network
-        if processor is None and net is not None and name in net.placement:
-            processor = net.placement[name]
-        port = AgentPort(self, name, processor)
-        self.ports[name] = port
-        self._incoming[name] = []
-        self._outgoing[name] = {}
-        self.connected[name] = set()
-        self.kernel.spawn(self._mailbox(port), name=f"{name}.mailbox", processor=processor,
-                          priority=HIGH, daemon=True)
-        return port
-
-    def connect(self, a: str, b: str) -> None:
-        """Channels both ways between `a` and `b` (once)."""
-        for sender, receiver in ((a, b), (b, a)):
-            if sender != receiver and receiver not in self.connected[sender]:
-                if self._connect(sender, receiver):
-                    self.connected[sender].add(receiver)
-
-    def _connect(self, sender: str, receiver: str) -> bool:
-        """Like MessageBus._connect (no channel when there is no route), with counting couriers."""
-        src, dst = self.ports[sender].processor, self.ports[receiver].processor
-        try:
-            wire = self.kernel.channel(f"{sender}->{receiver}", src=src, dst=dst)
-        except RuntimeModelError:
-            return False
-        ready = self.kernel.channel(f"{sender}->{receiver}.ready")
-        give = self.kernel.channel(f"{sender}->{receiver}.give")
-        self._incoming[receiver].append(wire)
-        self._outgoing[sender][receiver] = (ready, give, deque(), deque())
-        arrived = self.arrivals.get(receiver)
-        courier = _courier(ready, give, wire) if arrived is None else \
-            _counting_courier(ready, give, wire, arrived)
-        self.kernel.spawn(courier, name=f"{sender}->{receiver}.courier", processor=src,
-                          priority=HIGH, daemon=True)
-        return True
-
-
-def _counting_courier(ready: Any, give: Any, wire: Any, arrived: Callable[[], None]) -> Generator:
-    """abcm's courier, telling the receiver each time a message has reached its mail box."""
-    while True:
-        yield ready.write(None)
-        msg = yield give.read()
-        yield wire.write(msg)
-        arrived()
-
-
 class ExternalPort:
     """A mail box for a non-agent world process (a sensor, the plant, a test driver).
 
@@ -139,7 +77,6 @@ class ExternalPort:
         self.port = port
         self.name = port.name
         self.inbox: list[Message] = []
-        self._arrivals = 0
 
     def inform(self, to: str, fact: Any, value: Any = True, *, express: bool = False) -> Generator:
         """INFORM `to` that `fact` has `value` (content `(fact, value)`)."""
@@ -180,16 +117,12 @@ class ExternalPort:
     def received(self) -> list[Message]:
         """Drain, from plain Python, the messages that reached this port: runs a world process that
         takes them (zero virtual time) and returns `inbox`, every message received so far."""
-        if self._arrivals:
+        if self.port.pending:
             def taker() -> Generator:
                 yield from self.take_all()
-            self._arrivals = 0
             self.system.kernel.spawn(taker(), f"{self.name}.take")
             self.system.kernel.run(until=self.system.kernel.now)
         return self.inbox
-
-    def _arrived(self) -> None:
-        self._arrivals += 1
 
 
 def send_targets(agent: ast.Agent) -> set[str] | None:
@@ -229,7 +162,7 @@ class System:
                  costs: InterpreterCosts = InterpreterCosts(), snapshots: bool = False,
                  trace_stages: bool = False, history_length: int = 16):
         self.kernel = kernel
-        self.bus = AgentBus(kernel)
+        self.bus = MessageBus(kernel, connect="explicit")
         self.agents: dict[str, RuntimeAgent] = {}
         self.externals: dict[str, ExternalPort] = {}
         self.steps = 0
@@ -255,15 +188,12 @@ class System:
             agent = RuntimeAgent(compiled, name, bindings, port, spec.environment, costs=costs,
                                  choice=choice, rng=np.random.default_rng(ss), period=spec.period,
                                  start=spec.start, snapshots=snapshots, trace_stages=trace_stages,
-                                 history_length=history_length, extra_beliefs=dict(spec.beliefs or {}),
-                                 connected=self.bus.connected[name])
+                                 history_length=history_length, extra_beliefs=dict(spec.beliefs or {}))
             self.agents[name] = agent
-            self.bus.arrivals[name] = agent.message_arrived
+            port.on_arrival = agent.message_arrived
         for ext in externals:
             port = self.bus.agent(ext)
-            external = ExternalPort(self, port)
-            self.externals[ext] = external
-            self.bus.arrivals[ext] = external._arrived
+            self.externals[ext] = ExternalPort(self, port)
         for spec, name, *_ in planned:
             targets = set(spec.talks_to) if spec.talks_to is not None else send_targets(spec.agent)
             peers = set(self.agents) if targets is None else targets
