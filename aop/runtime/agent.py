@@ -111,6 +111,7 @@ class RuntimeAgent:
         commitments to the actions process, and charge the interpreter's CPU time."""
         interp, kernel, period, port = self.interp, self.kernel, self.period, self.port
         costs = interp.costs
+        stages = self.trace_stages and kernel.trace is not None
         k = 0
         idle_version = -1                  # mind version at the end of the last tick that did nothing
         while True:
@@ -131,16 +132,20 @@ class RuntimeAgent:
                 self._release_port()
             if messages:
                 self.messages_received += len(messages)
-                self._stage("take_messages")
+                if stages:
+                    self._stage("take_messages")
                 interp.take_messages(messages)
             version = interp.mind.version
             if messages or version != idle_version or self._futures:
                 interp.instructions += costs.tick
-                self._stage("fire_rules")
+                if stages:
+                    self._stage("fire_rules")
                 interp.fire_rules()
-                self._stage("update_capabilities")
+                if stages:
+                    self._stage("update_capabilities")
                 interp.update_capabilities()
-                self._stage("execute")
+                if stages:
+                    self._stage("execute")
                 due = interp.due_commitments()
                 if interp.replies and not self._port_held:
                     self._port_held = True
@@ -184,7 +189,17 @@ class RuntimeAgent:
                 yield self._wake.read()
                 continue
             k, commitment = self._queue.pop(0)
-            yield from interp.execute(commitment)
+            plain = self._plain_primitive(commitment.action)
+            if plain is None:
+                yield from interp.execute(commitment)
+            else:                              # no generator to drive: call it here
+                interp.current = commitment
+                try:
+                    if commitment.status == "active":
+                        self._call_plain(*plain)
+                finally:
+                    interp.current = None
+                interp.settle(commitment)
             if interp.replies:                 # answer now/future requests as soon as carried out
                 yield from self._acquire_port()
                 try:
@@ -310,6 +325,25 @@ class RuntimeAgent:
             return True
         finally:
             self._port_held = False
+
+    def _plain_primitive(self, action: Any) -> tuple | None:
+        """(name, binding, args) when `action` calls a primitive whose binding is a plain function."""
+        name = action[0] if type(action) is tuple and action else action
+        if name not in self.interp.compiled.primitives:
+            return None
+        binding = self.bindings[name]
+        if binding.is_generator:
+            return None
+        return name, binding, (action[1:] if type(action) is tuple else ())
+
+    def _call_plain(self, name: str, binding: Binding, args: tuple) -> Any:
+        """call_primitive for a plain function binding (same charge and trace, no generator)."""
+        interp = self.interp
+        interp.instructions += interp.costs.primitive if binding.instructions is None else binding.instructions
+        trace = self.kernel.trace
+        if trace is not None:
+            trace.emit("action", agent=self.name, action=name, args=list(args))
+        return binding.fn(self.ctx, *args)
 
     def call_primitive(self, name: str, args: tuple) -> Generator:
         """Run the Python binding of primitive action `name` with the agent's context."""

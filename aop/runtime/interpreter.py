@@ -408,6 +408,11 @@ class Interpreter:
                 yield from self.run_value(commitment.action)
         finally:
             self.current = None
+        self.settle(commitment)
+
+    def settle(self, commitment: Commitment) -> None:
+        """After running `commitment`: a standing one is pending again, another one is done (and a
+        now/future request answered); one dropped while running stays dropped."""
         if commitment.status != "active":      # dropped while running (UNREQUEST)
             return
         if commitment.standing:

@@ -45,6 +45,7 @@ _ALT_TIMER = 3   # an ALT's timer guard expired: make the ALT rescan (if still w
 _WAKE = 4        # an unplaced process's compute finished
 
 _DEFAULT_COST = CostTable()
+_NEG_INF = float("-inf")
 
 
 class _Control:
@@ -367,10 +368,21 @@ class Kernel:
                     if kind == _TIMER:
                         if trace is not None:
                             trace.record(t, "timer", {"proc": target.name})
-                        if target.cpu is None:
+                        cpu = target.cpu
+                        if cpu is None:
                             append((target, value))
+                        elif cpu.running is None:
+                            # the CPU is free: grant it at once (the switch, then resume)
+                            cpu.running = target
+                            cpu.switches += 1
+                            sw = cpu.cost.switch_s
+                            if sw > 0:
+                                cpu.busy_s += sw
+                                heappush(heap, (t + sw, next(seq), _GRANT, target, value, target.token))
+                            else:
+                                append((target, value))
                         else:
-                            cpu_wake(target.cpu, target, value)
+                            cpu_wake(cpu, target, value)
                     elif kind == _GRANT:
                         if token == target.token:
                             append((target, value))
@@ -445,13 +457,35 @@ class Kernel:
                         if proc.cpu is not None:
                             cpu_release(proc.cpu)
                         break
-                    elif cls is Delay:
-                        if cmd.seconds <= 0:
+                    elif cls is Wait or cls is Delay:
+                        now = self.now
+                        t = cmd.time if cls is Wait else now + cmd.seconds
+                        if t <= now:
                             cmd = proc.send(None)
                             continue
-                        heappush(heap, (self.now + cmd.seconds, next(seq), _TIMER, proc, None, 0))
-                        if proc.cpu is not None:
-                            cpu_release(proc.cpu)
+                        heappush(heap, (t, next(seq), _TIMER, proc, None, 0))
+                        proc.waiting = cmd
+                        cpu = proc.cpu
+                        if cpu is not None:
+                            if cpu.queues[0] or cpu.queues[1]:
+                                cpu_release(cpu)
+                            else:
+                                cpu.running = None
+                                cpu.compute_end = _NEG_INF
+                        break
+                    elif cls is Compute and proc.cpu is not None and (
+                            proc.priority == HIGH or not proc.cpu.queues[HIGH]):
+                        cpu = proc.cpu
+                        cost = cpu.cost
+                        d = cmd.seconds + cmd.instructions / cost.instructions_per_s + cmd.flops / cost.flops_per_s
+                        if d <= 0:
+                            cmd = proc.send(None)
+                            continue
+                        proc.waiting = cmd
+                        end = self.now + d
+                        cpu.busy_s += d
+                        cpu.compute_end = end
+                        heappush(heap, (end, next(seq), _GRANT, proc, None, proc.token))
                         break
                     else:
                         cmd = slow_command(proc, cmd)

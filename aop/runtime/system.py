@@ -22,6 +22,7 @@ in the agent's spec (`ctx.env` in a primitive), or as messages to an external po
 
 from __future__ import annotations
 
+import gc
 from collections import Counter
 from dataclasses import dataclass, field
 from types import ModuleType
@@ -161,6 +162,20 @@ class System:
                  seed: int | np.random.SeedSequence | None = 0, choice: str = "first",
                  costs: InterpreterCosts = InterpreterCosts(), snapshots: bool = False,
                  trace_stages: bool = False, history_length: int = 16):
+        # Building makes many long-lived objects and no garbage: the cyclic collector would only
+        # rescan them (about half the build time for 1000 agents), so it pauses meanwhile.
+        paused = gc.isenabled()
+        gc.disable()
+        try:
+            self._build(kernel, specs, externals, seed, choice, costs, snapshots, trace_stages,
+                        history_length)
+        finally:
+            if paused:
+                gc.enable()
+
+    def _build(self, kernel: Kernel, specs: Iterable[AgentSpec], externals: Iterable[str], seed: Any,
+               choice: str, costs: InterpreterCosts, snapshots: bool, trace_stages: bool,
+               history_length: int) -> None:
         self.kernel = kernel
         self.bus = MessageBus(kernel, connect="explicit")
         self.agents: dict[str, RuntimeAgent] = {}
