@@ -84,7 +84,10 @@ class _AtomicFile:
     def __init__(self, path: str | os.PathLike[str]):
         self.path = Path(path)
         folder = self.path.parent if str(self.path.parent) else Path(".")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
+        except OSError as error:  # name the file the user asked for, not our temporary one
+            raise OSError(error.errno, error.strerror, str(self.path)) from None
         self.tmp = Path(tmp)
         self.file = os.fdopen(fd, "wb")
 
