@@ -23,7 +23,7 @@ def test_pursuit(golden_trace):
 
 
 def _write(pytester: pytest.Pytester, z0: float) -> None:
-    pytester.makepyfile(test_guidance=TEST_FILE.format(z0=z0))
+    pytester.makepyfile(test_sandbox_golden_pursuit=TEST_FILE.format(z0=z0))
 
 
 def test_golden_fails_when_the_guidance_changes_and_passes_after_update(pytester: pytest.Pytester):
@@ -52,7 +52,7 @@ def test_golden_fails_when_the_guidance_changes_and_passes_after_update(pytester
 
 def test_golden_dir_ini_option_moves_the_files(pytester: pytest.Pytester):
     pytester.makeini("[pytest]\naop_golden_dir = traces/gold\n")
-    pytester.makepyfile(test_small="""
+    pytester.makepyfile(test_sandbox_golden_small="""
         from aop.runtime import Trace
 
         def test_small(golden_trace):
