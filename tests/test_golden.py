@@ -55,6 +55,16 @@ def test_mismatch_text_shows_event_number_time_kind_fields_and_context():
     assert "--update-golden" in text
 
 
+def test_mismatch_text_shows_a_field_present_on_one_side_only():
+    expected = _events(3)
+    actual = [dict(e) for e in expected]
+    actual[1]["extra"] = [1, 2]
+    del actual[1]["x"]
+    text = describe_mismatch("demo", expected, actual)
+    assert "extra: expected <missing>, recorded [1,2]" in text
+    assert "x: expected 1.0, recorded <missing>" in text
+
+
 def test_equal_traces_have_no_mismatch():
     assert describe_mismatch("same", _events(), _events()) is None
 

@@ -171,6 +171,8 @@ _SKIP_IN_LINE = ("t", "seq", "kind")
 
 
 def _short(value: Any, width: int = 60) -> str:
+    if value is MISSING:
+        return repr(value)
     text = value if isinstance(value, str) and value else json.dumps(value, sort_keys=True, separators=(",", ":"))
     return text if len(text) <= width else text[: width - 1] + "…"
 
