@@ -57,7 +57,8 @@ class GuidanceParams:
     range below which a detection is input 1 of Fig. 7 (the sonar's maximum range in simulation).
     collision_range: eq. 5's and inputs 3 and 5's limit. forward_slope: eq. 5's b4 — "margin" z0/R4
     (the pursuit variant) or "terrain" R1/R4. pitch_limit: |θref| bound (ours). trim_pitch: θ0 of
-    eq. 3. max_speed: the carriage's transversal speed limit (§7). beam_half_width: σφ of the
+    eq. 3. max_pitch_step: the largest change of θref from one guidance sample to the next (rad; ours,
+    `limit_pitch_step`). max_speed: the carriage's transversal speed limit (§7). beam_half_width: σφ of the
     sounders (rad); the first echo of a slanted beam over a gently sloping bed comes from its edge
     nearest the vertical, so eq. 2 places the echoes of the intermediate beams at a_i − σφ
     (`effective_angles`) — without it a 10° beam at 60° reads 13 % short and biases every slope up.
@@ -75,12 +76,13 @@ class GuidanceParams:
     forward_slope: ForwardSlope = "margin"
     pitch_limit: float = math.radians(30.0)
     trim_pitch: float = 0.0
+    max_pitch_step: float = math.inf
     max_speed: float = 0.3
     beam_half_width: float = math.radians(5.0)
 
     def __post_init__(self) -> None:
         for name in ("z0", "preview", "survey_range", "collision_range", "lim_factor", "pitch_limit",
-                     "max_speed"):
+                     "max_speed", "max_pitch_step"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
         if self.k_below < 1:
@@ -114,12 +116,17 @@ SIM_PREVIEW_MIN = 5.34
 SIM_PREVIEW = 10.0
 SIM_K_BELOW = 1.5
 SIM_KD = 0.6
+# θref may move at most 10° per guidance sample (25°/s). The eq. 19 autopilot on the open-loop
+# unstable stand-in vehicle follows a 10° step without overshoot (docs/plants_dynamics.md), but a
+# q0 → q3 switch from a −30° dive to a +30° LOS climb (a 60° step) overshot to 44°, and the swing
+# back is fluttering of the autopilot's making, not the guidance's.
+SIM_MAX_PITCH_STEP = math.radians(10.0)
 
 
 def simulation(**overrides) -> GuidanceParams:
     """The simulation's parameters (§4.3): 50 m sonar, inputs 3 and 5 at 25 m, z0 = 10 m (ours)."""
     values = dict(z0=10.0, preview=SIM_PREVIEW, k_below=SIM_K_BELOW, kp=1.0, kd=SIM_KD,
-                  survey_range=50.0, collision_range=25.0)
+                  survey_range=50.0, collision_range=25.0, max_pitch_step=SIM_MAX_PITCH_STEP)
     values.update(overrides)
     return GuidanceParams(**values)
 
@@ -299,6 +306,15 @@ def pitch_command(theta: float, delta: float, params: GuidanceParams) -> float:
     """Eq. 3: θref = θ0 + θ + Δθ (Δθ relative to the body), bounded by ±pitch_limit (rad)."""
     command = params.trim_pitch + theta + delta
     return float(min(params.pitch_limit, max(-params.pitch_limit, command)))
+
+
+def limit_pitch_step(previous: float | None, command: float, max_step: float) -> float:
+    """θref moved from `previous` (the last sample's θref; None on the first) toward `command` by at
+    most `max_step` (rad): the same bound in every pilot, so a maneuver switch is a ramp the
+    autopilot can follow, not a step."""
+    if previous is None:
+        return float(command)
+    return float(min(previous + max_step, max(previous - max_step, command)))
 
 
 def los_target(x: float, z: float, z0: float) -> tuple[float, float]:

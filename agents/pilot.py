@@ -38,7 +38,7 @@ from aop.runtime.bindings import Actions
 from .automaton import (ATTENTION, CLEAR, COLLISION_AVOIDANCE, FAR_OBSTACLE, FIG7, NEAR_OBSTACLE, NO_INPUT,
                         PASSED_REFERENCE, SURVEY, TERRAIN_FOLLOWING, Percepts, input_symbol)
 from .cooperative import Percept, TerrainFollowingPilot
-from .guidance import los_target
+from .guidance import limit_pitch_step, los_target
 
 actions = Actions("pilot")
 
@@ -79,6 +79,7 @@ class PilotEnvironment:
     symbol: int = NO_INPUT
     pure_los: bool = False
     los_point: tuple[float, float] | None = None
+    last_pitch_command: float | None = None
 
 
 @actions.primitive("perceive", instructions=2500)
@@ -213,6 +214,9 @@ def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
         return True        # the standing commitments re-run the maneuver: one command per sample
     env.sent_sample = env.samples
     laws = env.laws
+    if laws.platform == "vehicle":      # a ramp the autopilot can follow (guidance.limit_pitch_step)
+        angle = limit_pitch_step(env.last_pitch_command, angle, laws.params.max_pitch_step)
+        env.last_pitch_command = angle
     value = angle if laws.platform == "vehicle" else laws.speed_for(angle)
     beam = _beam_command(env) if env.steerable else math.nan
     ctx.emit("pilot", maneuver=maneuver, state=env.state, symbol=env.symbol, command=round(value, 6),

@@ -161,7 +161,9 @@ def run_reference(terrain: Terrain, mode: Mode, plant: PlantKind = "vehicle",
             ranges = reading.ranges
             out = pilot.step(Percept(x, z, theta, body.depth_rate, reading.ranges, reading.echo, mounts))
             state, symbol, asked = out.state, out.symbol, out.asked_mapper
-            command = out.angle if plant == "vehicle" else out.speed
+            # The same bound on θref's change per sample as the AOP pilot's (guidance.limit_pitch_step).
+            command = (guidance.limit_pitch_step(None if k == 0 else command, out.angle, params.max_pitch_step)
+                       if plant == "vehicle" else out.speed)
             if motor is not None and out.beam_command_deg is not None:
                 motor.command(out.beam_command_deg)
         beam = motor.angle_deg if motor is not None else math.nan
