@@ -1,7 +1,7 @@
 """`aop run SCENARIO` (and `aop-run`): run a scenario, print a short summary, write outputs.
 
     aop run SCENARIO [--terrain CSV] [--seed N] [--duration S] [--fault SPEC]... [--trace OUT.jsonl]
-                     [--summary OUT.json] [--rerun OUT.rrd] [--no-progress]
+                     [--summary OUT.json] [--rerun OUT.rrd [--spawn]] [--no-progress]
     aop run --list
 
 SCENARIO is a scenario TOML file or the name of a bundled one. Exit status 0 when the run finished
@@ -58,7 +58,8 @@ def register(subparsers) -> None:
     parser.add_argument("--fault", action="append", metavar="SPEC", help="inject a fault (not available yet)")
     parser.add_argument("--trace", metavar="OUT.jsonl", help="write the trace (JSON Lines)")
     parser.add_argument("--summary", metavar="OUT.json", help="write the summary (JSON)")
-    parser.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording (not available yet)")
+    parser.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording (docs/recording.md)")
+    parser.add_argument("--spawn", action="store_true", help="open the rerun viewer on the recording")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(func=run_command)
 
@@ -81,8 +82,8 @@ def run_command(args: argparse.Namespace) -> int:
             print(name)
         return EXIT_OK
     problems = []
-    if args.rerun is not None:
-        problems.append("error: --rerun is not available yet")
+    if args.spawn and args.rerun is None:
+        problems.append("error: --spawn needs --rerun OUT.rrd")
     if args.fault:
         problems.append("error: --fault is not available yet")
     if args.scenario is None:
@@ -111,8 +112,18 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
     from aop.scenario.runner import run_scenario
 
     bar = ProgressBar(sys.stderr, f"{scenario.name} ") if not args.no_progress and sys.stderr.isatty() else None
+    recorder = None
+    if args.rerun is not None:
+        from aop.viz.recording import RecordingError, RunRecorder
+        try:
+            recorder = RunRecorder(args.rerun)
+        except RecordingError as error:
+            return _errors([f"error: {error}"])
+        except OSError as error:
+            return _errors([f"error: cannot write {args.rerun}: {error.strerror or error}"])
     try:
-        result = run_scenario(scenario, trace_path=args.trace, summary_path=args.summary, progress=bar)
+        result = run_scenario(scenario, trace_path=args.trace, summary_path=args.summary, progress=bar,
+                              recorder=recorder)
     except KeyboardInterrupt:
         if bar:
             bar.close()
@@ -138,6 +149,10 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
     if bar:
         bar.close()
     print(format_summary(result.summary))
+    if args.spawn:
+        from aop.viz.recording import open_viewer
+        if not open_viewer(args.rerun):
+            print(f"note: no display here; open the recording with: rerun {args.rerun}", file=sys.stderr)
     return EXIT_OK
 
 

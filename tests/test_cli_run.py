@@ -79,11 +79,45 @@ def test_bad_flag_values(capsys, flag, value, word):
     assert line.startswith("error:") and word in line and value in line
 
 
-@pytest.mark.parametrize("flag", ["--rerun", "--fault"])
-def test_not_yet_available_flags(capsys, flag, tmp_path):
-    status, _, err = run(capsys, "tank-test1", flag, str(tmp_path / "x"), *SHORT)
+def test_fault_flag_is_not_available_yet(capsys, tmp_path):
+    status, _, err = run(capsys, "tank-test1", "--fault", "kill:mapper@1", *SHORT)
     assert status == 2
-    assert error_lines(err) == [f"error: {flag} is not available yet"]
+    assert error_lines(err) == ["error: --fault is not available yet"]
+
+
+def test_rerun_writes_a_recording_beside_the_summary(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("CI", "true")  # rerun sends no analytics under CI
+    recording, summary = tmp_path / "run.rrd", tmp_path / "s.json"
+    status, out, _ = run(capsys, "tank-test1", "--rerun", str(recording), "--summary", str(summary), *SHORT)
+    assert status == 0 and ("no collision" in out or "COLLIDED" in out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.rrd", "s.json"]
+    assert recording.read_bytes()[:4] == b"RRF2"
+
+
+def test_rerun_into_a_missing_folder_fails_and_leaves_nothing(capsys, tmp_path):
+    status, _, err = run(capsys, "tank-test1", "--rerun", str(tmp_path / "no" / "r.rrd"), *SHORT)
+    assert status == 2
+    [line] = error_lines(err)
+    assert "no such folder" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_run_failing_in_its_build_leaves_no_recording(capsys, tmp_path):
+    # the recording is opened before the agents are loaded; a bad .aop file must remove it again
+    source = (Path(__import__("aop.agents").agents.__path__[0]) / "pilot.aop").read_text()
+    (tmp_path / "pilot.aop").write_text(source.replace("DO assess.maneuvers THEN", "DO asess.maneuvers THEN"))
+    text = (bundled_dir() / "tank-test1.toml").read_text().replace('program = "pilot"', 'program = "./pilot.aop"')
+    (tmp_path / "s.toml").write_text(text)
+    out = tmp_path / "out"
+    out.mkdir()
+    status, _, err = run(capsys, str(tmp_path / "s.toml"), "--rerun", str(out / "r.rrd"), *SHORT)
+    assert status == 2 and "error:" in err
+    assert list(out.iterdir()) == []
+
+
+def test_spawn_needs_rerun(capsys):
+    status, _, err = run(capsys, "tank-test1", "--spawn", *SHORT)
+    assert status == 2 and error_lines(err) == ["error: --spawn needs --rerun OUT.rrd"]
 
 
 def test_unwritable_output_is_an_error_and_leaves_nothing(capsys, tmp_path):

@@ -104,12 +104,13 @@ class _AtomicFile:
 def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | None = None,
                  summary_path: str | os.PathLike[str] | None = None,
                  progress: Callable[[float, float, float], None] | None = None,
-                 keep_trace: bool = False) -> RunResult:
+                 keep_trace: bool = False, recorder: Any = None) -> RunResult:
     """Run `scenario` to `duration_s` or its first collision and return the RunResult.
 
     `trace_path` / `summary_path`: files to write (atomically, only on success). `progress(sim_time,
     duration, wall_elapsed)` is called about every simulated second. `keep_trace=True` keeps the
-    events in memory (`result.trace.events`). Raises the bad-input errors of `build` (InputError,
+    events in memory (`result.trace.events`). `recorder` (an `aop.viz.recording.RunRecorder`) is
+    attached to the built system and closed on success, aborted on failure. Raises the bad-input errors of `build` (InputError,
     DiagnosticError, RunInputError, ScenarioError), OSError for an output that cannot be written
     (before the run starts), RunFailure if the simulation deadlocks; KeyboardInterrupt passes
     through after the temporary files are removed.
@@ -124,6 +125,8 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
             outputs.append(summary_file)
         trace = AgentTrace(stream=trace_file.file if trace_file else None, keep=keep_trace)
         built = build(scenario, trace)
+        if recorder is not None:
+            recorder.attach(built)
         wall_start = time.perf_counter()
         _run_kernel(built, progress, wall_start)
         wall = time.perf_counter() - wall_start
@@ -133,11 +136,16 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
         for output in outputs:
             output.commit()
         outputs.clear()
+        if recorder is not None:
+            recorder.close()
+            recorder = None
         pilot = built.pilot
         return RunResult(summary, built.world.trajectory(), list(pilot.states) if pilot else [], built, trace)
     finally:
         for output in outputs:
             output.discard()
+        if recorder is not None:
+            recorder.abort()
 
 
 def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
