@@ -6,8 +6,8 @@ See docs/runtime.md for the model and a worked example. The names most code need
         compute, par, join, halt, HIGH, LOW, Trace
 """
 
-from .channels import (Channel, Input, RoutedChannel, Skip, Timeout, after, alt, compute, delay, halt,
-                       join, par, pri_alt)
+from .channels import (Channel, Input, RoutedChannel, Skip, Timeout, after, alt, compute, compute_then_after,
+                       delay, halt, join, par, pri_alt)
 from .errors import (ChannelMisuse, ChannelPoisoned, DeadlockError, NoRouteError, ProcessFailed,
                      RuntimeModelError, TopologyError)
 from .kernel import BlockedProcess, Deadlock, Kernel, Process, RunResult, StopReason
@@ -18,7 +18,7 @@ from .trace import Trace, to_jsonable
 
 __all__ = [
     "Channel", "RoutedChannel", "Input", "Timeout", "Skip", "alt", "pri_alt", "after", "delay",
-    "compute", "par", "join", "halt",
+    "compute", "compute_then_after", "par", "join", "halt",
     "ChannelMisuse", "ChannelPoisoned", "DeadlockError", "NoRouteError", "ProcessFailed",
     "RuntimeModelError", "TopologyError",
     "Kernel", "Process", "RunResult", "StopReason", "Deadlock", "BlockedProcess",

@@ -34,6 +34,11 @@ Arrivals: `port.pending` is the number of messages in the inbox not yet taken (w
 would return), `port.arrivals` the number ever put there, and `port.on_arrival`, when set, is called
 with each message as it lands in the inbox (from the mail box process, in zero virtual time) — so a
 control module can skip asking its mail box when nothing has come, or sleep until something does.
+
+Lazy start: a mail box process starts when first needed — the first request from its port, or the
+first message another mail box queues for it. An agent that never talks costs no mail box process;
+a started one behaves as if it had been waiting since t = 0, except that its first CPU switch is paid
+when it starts, not at t = 0. (Couriers start at once: they wait on their sender's mail box.)
 """
 
 from __future__ import annotations
@@ -130,6 +135,7 @@ class Future:
     def ready(self) -> Generator[Any, Any, bool]:
         """`yield from f.ready()`: True once the reply is in the mail box (does not wait)."""
         if self._reply is None:
+            self.port._start()
             yield self.port._ctl.write(("poll", self.message.msg_id))
             self._reply = yield self.port._resp.read()
         return self._reply is not None
@@ -139,6 +145,7 @@ class Future:
         TIMEOUT if it has not come by then (the future stays valid)."""
         if self._reply is None:
             deadline = None if timeout is None else self.port.kernel.now + timeout
+            self.port._start()
             yield self.port._ctl.write(("await", self.message.msg_id, deadline, False))
             reply = yield self.port._resp.read()
             if reply is TIMEOUT:
@@ -161,6 +168,13 @@ class AgentPort:
         self.pending = 0           # messages in the inbox, not yet taken
         self.arrivals = 0          # messages ever put in the inbox
         self.on_arrival: Callable[[Message], None] | None = None   # called as each one lands there
+        self.started = False       # whether the mail box process runs (it starts when first needed)
+
+    def _start(self) -> None:
+        """Start the mail box process if it has not started yet (before the first request to it)."""
+        if not self.started:
+            self.started = True
+            self.bus._start_mailbox(self)
 
     def _message(self, receiver: str, performative: Performative, content: Any, mode: Mode,
                  express: bool, reply_to: str | None) -> Message:
@@ -181,6 +195,7 @@ class AgentPort:
         self.bus.messages_sent += 1
         if self.kernel.trace is not None:
             self.kernel.trace.emit("send", msg=msg)
+        self._start()
         yield self._ctl.write(("send", msg))
 
     def send(self, receiver: str, performative: Performative, content: Any, *,
@@ -215,6 +230,7 @@ class AgentPort:
 
     def take_all(self) -> Generator[Any, Any, list[Message]]:
         """Every buffered incoming message, express ones first, each group in arrival order."""
+        self._start()
         yield self._ctl.write(("take",))
         return (yield self._resp.read())
 
@@ -259,9 +275,11 @@ class MessageBus:
                 if other != name:
                     self._connect(other, name)
                     self._connect(name, other)
-        self.kernel.spawn(self._mailbox(port), name=f"{name}.mailbox", processor=processor,
-                          priority=HIGH, daemon=True)
         return port
+
+    def _start_mailbox(self, port: AgentPort) -> None:
+        self.kernel.spawn(self._mailbox(port), name=f"{port.name}.mailbox", processor=port.processor,
+                          priority=HIGH, daemon=True, channels=())
 
     def connect(self, a: str, b: str, *, both: bool = True) -> None:
         """Connect agent `a` to agent `b` (and `b` to `a` unless `both=False`): a channel to the
@@ -307,9 +325,9 @@ class MessageBus:
         ready = self.kernel.channel(f"{sender}->{receiver}.ready")
         give = self.kernel.channel(f"{sender}->{receiver}.give")
         self._incoming[receiver].append(wire)
-        self._outgoing[sender][receiver] = (ready, give, deque(), deque())  # ready, give, express, ordinary
+        self._outgoing[sender][receiver] = (ready, give, deque(), deque(), self.ports[receiver])
         self.kernel.spawn(_courier(ready, give, wire), name=f"{sender}->{receiver}.courier",
-                          processor=src, priority=HIGH, daemon=True)
+                          processor=src, priority=HIGH, daemon=True, channels=(ready, give, wire))
 
     def _mailbox(self, port: AgentPort) -> Generator:
         """The mail box of Fig. 2: buffer incoming messages, queue outgoing ones, answer the control module."""
@@ -354,6 +372,7 @@ class MessageBus:
                         deliver(msg)
                     else:
                         queues = outgoing[msg.receiver]
+                        queues[4]._start()          # the receiver's mail box will be needed
                         (queues[2] if msg.express else queues[3]).append(msg)
                 elif request[0] == "take":
                     batch = list(express_in) + list(ordinary_in)
@@ -368,7 +387,7 @@ class MessageBus:
             elif i <= len(incoming):
                 deliver(value)
             elif i < len(guards) - 1:
-                _, (_, give, express_out, ordinary_out) = dests[i - 1 - len(incoming)]
+                _, (_, give, express_out, ordinary_out, *_) = dests[i - 1 - len(incoming)]
                 yield give.write(express_out.popleft() if express_out else ordinary_out.popleft())
             if waiting is not None:
                 msg_id, deadline, drop = waiting

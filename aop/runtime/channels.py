@@ -10,6 +10,7 @@ result as the value of the `yield`:
     yield after(t)                     # timer: wait until virtual time t (occam `tim ? AFTER t`)
     yield delay(d)                     # timer: wait d seconds
     yield compute(seconds=..., instructions=..., flops=...)   # hold the CPU for that long
+    end = yield compute_then_after(t, instructions=...)       # compute, then wait until t (one command)
     results = yield par(gen_a, gen_b)  # PAR: run generators as child processes, wait for all
     result = yield join(process)       # wait for a spawned process to end; its return value
     yield halt("reason")               # stop Kernel.run; the process resumes on the next run
@@ -90,6 +91,17 @@ class Compute:
         self.seconds = seconds
         self.instructions = instructions
         self.flops = flops
+
+
+class ComputeThenWait(Compute):
+    """Command: `Compute`, then wait until virtual time `time` (absolute) — one command, so the kernel
+    releases the CPU and arms the timer at the end of the burst without resuming the process."""
+
+    __slots__ = ("time",)
+
+    def __init__(self, seconds: float, instructions: float, flops: float, time: float):
+        super().__init__(seconds, instructions, flops)
+        self.time = time
 
 
 class Par:
@@ -247,6 +259,20 @@ def compute(seconds: float = 0.0, instructions: float = 0.0, flops: float = 0.0)
     if seconds < 0 or instructions < 0 or flops < 0:
         raise ValueError("compute() needs non-negative amounts")
     return Compute(seconds, instructions, flops)
+
+
+def compute_then_after(time: float, seconds: float = 0.0, instructions: float = 0.0,
+                       flops: float = 0.0) -> ComputeThenWait:
+    """`compute(...)` then `after(time)` in one command; the result is the virtual time the burst ended.
+
+    Timing is exactly that of the two commands in a row: the burst holds the CPU (preemptible as any
+    burst); if it ends before `time`, the CPU is released then and the process is woken at `time`
+    (paying its switch), otherwise it goes on at the end of the burst, keeping the CPU. The saving is
+    one resumption of the generator per tick of a periodic process.
+    """
+    if seconds < 0 or instructions < 0 or flops < 0:
+        raise ValueError("compute_then_after() needs non-negative amounts")
+    return ComputeThenWait(seconds, instructions, flops, time)
 
 
 def par(*generators: Generator, names: Iterable[str] | None = None) -> Par:

@@ -28,7 +28,7 @@ from typing import Any, Generator, Iterable
 
 import numpy as np
 
-from .channels import (Alt, Channel, Compute, Delay, Halt, Input, Join, Par, Read, RoutedChannel,
+from .channels import (Alt, Channel, Compute, ComputeThenWait, Delay, Halt, Input, Join, Par, Read, RoutedChannel,
                        RoutedWrite, Skip, Timeout, Wait, Write)
 from .errors import (ChannelMisuse, ChannelPoisoned, DeadlockError, ProcessFailed, RuntimeModelError,
                      TopologyError)
@@ -43,6 +43,7 @@ _GRANT = 1       # a process holding its CPU finished a switch or compute burst:
 _CALL = 2        # call target(value) (link hops)
 _ALT_TIMER = 3   # an ALT's timer guard expired: make the ALT rescan (if still waiting)
 _WAKE = 4        # an unplaced process's compute finished
+_THEN_WAIT = 5   # a compute_then_after burst finished: release the CPU and arm the timer (or go on)
 
 _DEFAULT_COST = CostTable()
 _NEG_INF = float("-inf")
@@ -71,7 +72,7 @@ class Process:
                  "alt_token", "alt_start", "order")
 
     def __init__(self, name: str, gen: Generator, cpu: Processor | None, priority: int, daemon: bool,
-                 order: int):
+                 order: int, channels: tuple | None = None):
         self.name = name
         self.gen = gen
         self.send = gen.send
@@ -85,7 +86,7 @@ class Process:
         self.waiting: Any = None        # the command it last blocked on (for deadlock reports)
         self.joiners: list[Process] = []
         self.join_wait: list = []       # [Join command, processes still running]
-        self.channels: tuple[Channel, ...] = _channels_in(gen)
+        self.channels: tuple[Channel, ...] = _channels_in(gen) if channels is None else tuple(channels)
         self.token = 0                  # invalidates a pending _GRANT when the burst is preempted
         self.alt: Alt | None = None     # the ALT it is blocked in, if any
         self.alt_woken = False
@@ -275,11 +276,13 @@ class Kernel:
         return ch
 
     def spawn(self, gen: Generator, name: str | None = None, processor: str | None = None,
-              priority: int = LOW, daemon: bool = False) -> Process:
+              priority: int = LOW, daemon: bool = False, channels: Iterable[Channel] | None = None) -> Process:
         """Start a generator as a process (it first runs at the current time, after its CPU switch).
 
         `processor` names a processor or a placed agent (None: unplaced). `daemon=True` marks a server
-        process (mailbox, courier) whose waiting forever is not a deadlock.
+        process (mailbox, courier) whose waiting forever is not a deadlock. `channels` lists the
+        channel ends it owns (poison spreads to them, deadlock reports follow them); None finds them
+        among the generator's arguments.
         """
         if not isinstance(gen, GeneratorType):
             raise TypeError(f"spawn() needs a generator (call the process function), got {type(gen).__name__}")
@@ -293,7 +296,8 @@ class Kernel:
                 raise TopologyError(f"process {name or gen.__name__!r}: unknown processor {processor!r} "
                                     f"(known: {', '.join(sorted(self.processors)) or 'none'})", item=processor)
         self._spawned += 1
-        proc = Process(name or f"{gen.__name__}#{self._spawned}", gen, cpu, priority, daemon, self._spawned)
+        proc = Process(name or f"{gen.__name__}#{self._spawned}", gen, cpu, priority, daemon, self._spawned,
+                       channels)
         self._live[proc] = None
         if self._trace is not None:
             self._trace.record(self.now, "start", {"proc": proc.name, "cpu": proc.processor})
@@ -386,6 +390,19 @@ class Kernel:
                     elif kind == _GRANT:
                         if token == target.token:
                             append((target, value))
+                    elif kind == _THEN_WAIT:
+                        if token == target.token:
+                            # value: (time to wait until, end of burst)
+                            if value[0] <= t:
+                                append((target, value[1]))      # late: go on, keeping the CPU
+                            else:
+                                cpu = target.cpu
+                                if cpu.queues[0] or cpu.queues[1]:
+                                    cpu_release(cpu)
+                                else:
+                                    cpu.running = None
+                                    cpu.compute_end = _NEG_INF
+                                heappush(heap, (value[0], next(seq), _TIMER, target, value[1], 0))
                     elif kind == _CALL:
                         target(value)
                     elif kind == _ALT_TIMER:
@@ -473,19 +490,22 @@ class Kernel:
                                 cpu.running = None
                                 cpu.compute_end = _NEG_INF
                         break
-                    elif cls is Compute and proc.cpu is not None and (
+                    elif (cls is Compute or cls is ComputeThenWait) and proc.cpu is not None and (
                             proc.priority == HIGH or not proc.cpu.queues[HIGH]):
                         cpu = proc.cpu
                         cost = cpu.cost
                         d = cmd.seconds + cmd.instructions / cost.instructions_per_s + cmd.flops / cost.flops_per_s
                         if d <= 0:
-                            cmd = proc.send(None)
+                            cmd = proc.send(None) if cls is Compute else self._then_wait(proc, cmd)
                             continue
                         proc.waiting = cmd
                         end = self.now + d
                         cpu.busy_s += d
                         cpu.compute_end = end
-                        heappush(heap, (end, next(seq), _GRANT, proc, None, proc.token))
+                        if cls is Compute:
+                            heappush(heap, (end, next(seq), _GRANT, proc, None, proc.token))
+                        else:
+                            heappush(heap, (end, next(seq), _THEN_WAIT, proc, (cmd.time, end), proc.token))
                         break
                     else:
                         cmd = slow_command(proc, cmd)
@@ -529,23 +549,30 @@ class Kernel:
             if proc.cpu is not None:
                 self._cpu_release(proc.cpu)
             return None
-        if cls is Compute:
+        if cls is Compute or cls is ComputeThenWait:
             cost = proc.cpu.cost if proc.cpu is not None else _DEFAULT_COST
             d = cmd.seconds + cost.seconds(cmd.instructions, cmd.flops)
+            then = cmd.time if cls is ComputeThenWait else None
             if d <= 0:
-                return proc.send(None)
+                return proc.send(None) if then is None else self._then_wait(proc, cmd)
             proc.waiting = cmd
             cpu = proc.cpu
             if cpu is None:
-                self._push(now + d, _WAKE, proc, None)
+                if then is None:
+                    self._push(now + d, _WAKE, proc, None)
+                else:   # unplaced: no CPU to release, just wake at the later of the two times
+                    self._push(max(now + d, then), _WAKE, proc, now + d)
             elif proc.priority == LOW and cpu.queues[HIGH]:
                 # a high-priority process is waiting for this CPU: the burst starts after it
-                cpu.queues[LOW].appendleft((proc, _Control("resume", d)))
+                cpu.queues[LOW].appendleft((proc, _Control("resume", d if then is None else (d, then))))
                 self._cpu_release(cpu)
             else:
                 cpu.busy_s += d
                 cpu.compute_end = now + d
-                self._push(now + d, _GRANT, proc, None, proc.token)
+                if then is None:
+                    self._push(now + d, _GRANT, proc, None, proc.token)
+                else:
+                    self._push(now + d, _THEN_WAIT, proc, (then, now + d), proc.token)
             return None
         if cls is RoutedWrite:
             return self._routed_write(proc, cmd)
@@ -564,6 +591,17 @@ class Kernel:
         raise RuntimeModelError(f"process {proc.name!r} yielded {cmd!r}, which is not a kernel command "
                                 f"(use ch.read(), ch.write(v), alt(...), after(t), delay(d), compute(...), "
                                 f"par(...), join(p), halt())")
+
+    def _then_wait(self, proc: Process, cmd: ComputeThenWait) -> Any:
+        """The wait of a compute_then_after whose burst took no time (or has just ended)."""
+        now = self.now
+        if cmd.time <= now:
+            return proc.send(now)
+        self._push(cmd.time, _TIMER, proc, now)
+        proc.waiting = cmd
+        if proc.cpu is not None:
+            self._cpu_release(proc.cpu)
+        return None
 
     def _resume_control(self, proc: Process, ctl: _Control) -> Any:
         if ctl.kind == "throw":
@@ -759,7 +797,9 @@ class Kernel:
             remaining = cpu.compute_end - self.now
             cpu.busy_s -= remaining
             running.token += 1
-            cpu.queues[LOW].appendleft((running, _Control("resume", remaining)))
+            then = running.waiting.time if running.waiting.__class__ is ComputeThenWait else None
+            cpu.queues[LOW].appendleft((running, _Control("resume", remaining if then is None
+                                                          else (remaining, then))))
             cpu.compute_end = float("-inf")
             self._cpu_grant(cpu, proc, value)
         else:
@@ -769,6 +809,13 @@ class Kernel:
         cpu.running = proc
         if value.__class__ is _Control and value.kind == "resume":
             d = value.payload
+            if d.__class__ is tuple:        # the rest of a compute_then_after burst
+                d, then = d
+                end = self.now + d
+                cpu.busy_s += d
+                cpu.compute_end = end
+                self._push(end, _THEN_WAIT, proc, (then, end), proc.token)
+                return
             cpu.busy_s += d
             cpu.compute_end = self.now + d
             self._push(self.now + d, _GRANT, proc, None, proc.token)
