@@ -119,12 +119,23 @@ def test_tank_tests_2_and_3_do_better_than_test_1():
         assert summary(name)["min_clearance_m"] > one + 0.3
 
 
-def test_tank_test3_collision_limit_changes_nothing_here():
-    """The paper: the 3 m limit of test 3 was critical (closer than test 2). NOT reproduced: the
-    first-version law's forward override never fires between 3 and 5 m on our tank, so tests 2 and 3
-    fly the same path to within the sounder noise (docs/experiments.md)."""
-    two, three = summary("tank-test2"), summary("tank-test3")
-    assert three["min_clearance_m"] == pytest.approx(two["min_clearance_m"], abs=0.05)
+def closest_to_plate(name: str) -> float:
+    """The run's minimum clearance (m) while passing the highest hill's plate: from 2 m before the
+    plate's foot to 1 m past its top (the plate is the tank terrain's first obstacle)."""
+    result = run(name)
+    terrain = result.built.world.terrain
+    plate = terrain.obstacles[0]
+    x, z = result.trajectory["x"], result.trajectory["z"]
+    near = (x >= plate[:, 0].min() - 2.0) & (x <= plate[:, 0].max() + 1.0)
+    return float(np.min(terrain.clearance(x[near], z[near])))
+
+
+def test_tank_test3_collision_limit_3m_is_critical():
+    """§7: with the collision limit at 3 m (test 3) the carriage passes closer to the plate than with
+    5 m (test 2). Over the whole run both come closest at the wall (same distance): the claim is
+    about the hill's plate, where eq. 5's override acts."""
+    assert closest_to_plate("tank-test3") < closest_to_plate("tank-test2") - 0.2
+    assert closest_to_plate("tank-test1") < closest_to_plate("tank-test3")
 
 
 @pytest.mark.parametrize("name", ["tank-test4", "tank-test5", "tank-test6"])
