@@ -1,12 +1,20 @@
 """A running agent: its interpreter, its bindings, and its processes on its transputer.
 
 Three processes per agent (the paper's Fig. 2 and §5):
-- the **mail box** (ABCM/1, abcm.py; HIGH priority) buffers messages;
+- the **mail box** (ABCM/1, abcm.py; HIGH priority) buffers messages (started when first needed);
 - the **control module** ticks at the agent's period (kernel timers): takes the messages and runs
   the stages of the cycle (interpreter.py), then hands the commitments due to
-- the **actions process**, which runs them concurrently with the next ticks' updating of the data
-  bases ("the execution of actions to which the pilot is committed runs concurrently with the
-  updating of the three data bases").
+- the **actions process** (started with the first commitment handed to it), which runs them
+  concurrently with the next ticks' updating of the data bases ("the execution of actions to which
+  the pilot is committed runs concurrently with the updating of the three data bases").
+
+Instantaneous actions — a primitive bound to a plain Python function, which takes no virtual time
+but its CPU charge — are run by the control module itself when the actions process is idle with
+nothing queued: they could not overlap anything anyway (both processes share one CPU at the same
+priority, and such an action never blocks), so the hand-over would only add a process switch. Every
+action that can take time (a generator primitive, a send, a macro) goes to the actions process, so
+the concurrency of §5 holds where it can be observed: the control module keeps ticking while an
+action waits.
 
 Both the control module and the actions process talk to the one mail box port; a small lock keeps
 their requests apart. While an action holds the port (a now-type send waiting for its reply) the
@@ -22,7 +30,7 @@ from typing import Any, Generator
 
 from .abcm import TIMEOUT, AgentPort, Performative
 from .bindings import ActionContext, Binding
-from .channels import after, compute
+from .channels import after, compute, compute_then_after
 from .errors import RuntimeModelError
 from .interpreter import CompiledAgent, InterpreterCosts, Interpreter
 from .mental import MentalState
@@ -64,7 +72,9 @@ class RuntimeAgent:
         self._connected = connected        # None: ask the bus
         self._extra_beliefs = extra_beliefs
         self._queue: list = []             # (tick index, commitment) waiting for the actions process
-        self._actions_waiting = False
+        self._actions = None               # the actions process, once started
+        self._actions_idle = True          # not started, or waiting for work on _wake
+        self._plain: dict = {}             # action name -> (binding or None), see _plain_primitive
         self._wake = self.kernel.channel(f"{name}.actions.wake")
         self._port_held = False
         self._port_waiter = self.kernel.channel(f"{name}.port.free")
@@ -99,24 +109,26 @@ class RuntimeAgent:
     # ---------------------------------------------------------------------------- processes
 
     def spawn(self) -> None:
-        """Load the initial data bases and start the control module and the actions process."""
+        """Load the initial data bases and start the control module (the actions process starts
+        with the first commitment handed to it)."""
         self.interp.start(self.kernel.trace, self.kernel.now, self._extra_beliefs)
         self.kernel.spawn(self.control_module(), f"{self.name}.control", processor=self.processor,
-                          priority=LOW, daemon=True)
-        self.kernel.spawn(self.actions_process(), f"{self.name}.actions", processor=self.processor,
-                          priority=LOW, daemon=True)
+                          priority=LOW, daemon=True, channels=())
 
     def control_module(self) -> Generator:
         """Tick at the period: take messages, fire rules, update capabilities, hand the due
-        commitments to the actions process, and charge the interpreter's CPU time."""
+        commitments to the actions process (or run instantaneous ones itself while it is idle), and
+        charge the interpreter's CPU time."""
         interp, kernel, period, port = self.interp, self.kernel, self.period, self.port
         costs = interp.costs
         stages = self.trace_stages and kernel.trace is not None
+        start = self.start
         k = 0
+        waited = False                     # the last command already waited until tick k's time
         idle_version = -1                  # mind version at the end of the last tick that did nothing
         while True:
-            t = self.start + k * period
-            yield after(t)
+            if not waited:
+                yield after(start + k * period)
             self._ticks += 1
             interp.mind.tick = k
             trace = kernel.trace
@@ -147,45 +159,78 @@ class RuntimeAgent:
                 if stages:
                     self._stage("execute")
                 due = interp.due_commitments()
+                acted = bool(due)
+                if due and self._actions_idle and not self._queue:
+                    due = self._run_instantaneous(due)
                 if interp.replies and not self._port_held:
                     self._port_held = True
                     yield from self._send_replies()
                     self._release_port()
                 if due:
                     self._queue.extend((k, c) for c in due)
-                    if self._actions_waiting:
-                        self._actions_waiting = False
+                    if self._actions is None:
+                        self._actions_idle = False
+                        self._actions = kernel.spawn(self.actions_process(), f"{self.name}.actions",
+                                                     processor=self.processor, priority=LOW, daemon=True,
+                                                     channels=())
+                    elif self._actions_idle:
+                        self._actions_idle = False
                         yield self._wake.write(None)
-                    idle_version = -1
-                else:
-                    idle_version = interp.mind.version
+                idle_version = -1 if acted else interp.mind.version
             if self.snapshots and trace is not None:
                 trace.emit("mind", **interp.mind.snapshot())
-            if interp.instructions:
-                spent, interp.instructions = interp.instructions, 0.0
-                yield compute(instructions=spent)
-            next_t = self.start + (k + 1) * period
-            if kernel.now > next_t + _EPS:
+            next_t = start + (k + 1) * period
+            spent, interp.instructions = interp.instructions, 0.0
+            if idle_version == interp.mind.version and self._can_sleep():
+                if spent:
+                    yield compute(instructions=spent)
+                ended = kernel.now
+            elif spent:
+                # charge the tick and wait for the next one in one command
+                ended = yield compute_then_after(next_t, instructions=spent)
+            else:
+                ended = kernel.now
+            waited = ended < next_t and spent > 0 and kernel.now >= next_t
+            if ended > next_t + _EPS:
                 self._miss(k, "control")
             # ticks whose time has passed while this one worked are missed, not run late
-            k = max(k + 1, int((kernel.now - self.start) / period + 1 - 1e-9))
-            if idle_version == interp.mind.version and self._can_sleep():
+            k = k + 1 if waited else max(k + 1, int((ended - start) / period + 1 - 1e-9))
+            if not waited and idle_version == interp.mind.version and self._can_sleep():
                 # Nothing can change before a message arrives: sleep through the idle ticks
                 # (counted, not traced) and wake at the first tick boundary after the arrival.
                 self._sleeping = True
                 self._asleep_from = k
                 yield self._doorbell.read()
                 self._asleep_from = None
-                woke = max(k, int((kernel.now - self.start) / period + 1 - 1e-9))
+                woke = max(k, int((kernel.now - start) / period + 1 - 1e-9))
                 self._ticks += woke - k
                 k = woke
+
+    def _run_instantaneous(self, due: list) -> list:
+        """Run, in order, the leading due commitments that call a plain-function primitive (no
+        generator: zero virtual time apart from its CPU charge) while the actions process is idle;
+        return the rest for the actions process. Running them here is what the actions process
+        would do next (its queue is empty), minus its hand-over; their CPU is charged with the tick."""
+        interp = self.interp
+        for i, commitment in enumerate(due):
+            plain = self._plain_primitive(commitment.action)
+            if plain is None:
+                return due[i:]
+            interp.current = commitment
+            try:
+                if commitment.status == "active":
+                    self._call_plain(*plain)
+            finally:
+                interp.current = None
+            interp.settle(commitment)
+        return []
 
     def actions_process(self) -> Generator:
         """Run the committed actions, in the order they fell due."""
         interp = self.interp
         while True:
             if not self._queue:
-                self._actions_waiting = True
+                self._actions_idle = True
                 yield self._wake.read()
                 continue
             k, commitment = self._queue.pop(0)
@@ -213,7 +258,7 @@ class RuntimeAgent:
                 self._miss(k, "actions")
 
     def _can_sleep(self) -> bool:
-        return (not self._queue and self._actions_waiting and not self._futures and not self._port_held
+        return (not self._queue and self._actions_idle and not self._futures and not self._port_held
                 and not self.port.pending and not self.interp.replies
                 and not any(c.standing and c.kind == "do" for c in self.interp.commitments.held))
 
@@ -328,13 +373,20 @@ class RuntimeAgent:
 
     def _plain_primitive(self, action: Any) -> tuple | None:
         """(name, binding, args) when `action` calls a primitive whose binding is a plain function."""
-        name = action[0] if type(action) is tuple and action else action
-        if name not in self.interp.compiled.primitives:
+        is_tuple = type(action) is tuple
+        name = action[0] if is_tuple and action else action
+        try:
+            binding = self._plain[name]
+        except KeyError:
+            binding = None
+            if name in self.interp.compiled.primitives and not self.bindings[name].is_generator:
+                binding = self.bindings[name]
+            self._plain[name] = binding
+        except TypeError:                      # an unhashable action value: not a primitive call
             return None
-        binding = self.bindings[name]
-        if binding.is_generator:
+        if binding is None:
             return None
-        return name, binding, (action[1:] if type(action) is tuple else ())
+        return name, binding, (action[1:] if is_tuple else ())
 
     def _call_plain(self, name: str, binding: Binding, args: tuple) -> Any:
         """call_primitive for a plain function binding (same charge and trace, no generator)."""
