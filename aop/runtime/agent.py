@@ -75,9 +75,9 @@ class RuntimeAgent:
         self._actions = None               # the actions process, once started
         self._actions_idle = True          # not started, or waiting for work on _wake
         self._plain: dict = {}             # action name -> (binding or None), see _plain_primitive
-        self._wake = self.kernel.channel(f"{name}.actions.wake")
+        self._wake = None                  # channels of the actions process, made when it starts
         self._port_held = False
-        self._port_waiter = self.kernel.channel(f"{name}.port.free")
+        self._port_waiter = None
         self._actions_want_port = False
         self._futures: list = []           # (future, reply name, content name)
         self._last_missed = -1
@@ -170,6 +170,8 @@ class RuntimeAgent:
                     self._queue.extend((k, c) for c in due)
                     if self._actions is None:
                         self._actions_idle = False
+                        self._wake = kernel.channel(f"{self.name}.actions.wake")
+                        self._port_waiter = kernel.channel(f"{self.name}.port.free")
                         self._actions = kernel.spawn(self.actions_process(), f"{self.name}.actions",
                                                      processor=self.processor, priority=LOW, daemon=True,
                                                      channels=())

@@ -100,6 +100,9 @@ class CompiledAgent:
         self.governed = {r.action.name for r in agent.capabilities if isinstance(r.action, ast.Call)}
         self.macros = {m.name: _Macro(tuple(p.name for p in m.params), plan(m.body)) for m in agent.macros}
         self.primitives = {a.name: len(a.params) for a in agent.actions}
+        # whether a capability can change with the commitments alone (a CMT condition in a rule)
+        self.capabilities_read_commitments = any(
+            _mentions(r.condition, ast.Commitment) for r in agent.capabilities if r.condition is not None)
         self.commitment_plans: dict[Any, Plan] = {}
 
     @staticmethod
@@ -139,7 +142,7 @@ class Interpreter:
         self.host = host
         self.costs = costs
         self.choice = choice
-        self.rng = rng
+        self._rng = rng                    # a Generator, or a zero-argument function making one
         self.mind = MentalState(name)
         self.mind.beliefs.history_length = history_length
         self.beliefs = self.mind.beliefs
@@ -148,11 +151,26 @@ class Interpreter:
         self.replies: list = []            # (request message, content) the control module sends
         self.current: Commitment | None = None
         self._cap_cache: dict = {}
-        self._cap_version = -1
-        self._caps_version = -1
+        self._cap_version = (-1, -1)       # (beliefs version, commitments version or -1) of the cache
+        self._caps_version = (-1, -1)      # the same, for mind.capabilities
         self._expanding: set = set()
         self._refrains = 0
         self._trace = None
+
+    @property
+    def rng(self) -> Any:
+        """The agent's numpy Generator (made on first use when the host passed a factory)."""
+        rng = self._rng
+        if callable(rng) and not hasattr(rng, "integers"):
+            rng = self._rng = rng()
+        return rng
+
+    def _capability_version(self) -> tuple[int, int]:
+        """What the capabilities depend on: the beliefs' version, and the commitments' version when a
+        capability rule reads commitments or a refrain is held (otherwise -1: commitments do not matter)."""
+        if self._refrains or self.compiled.capabilities_read_commitments:
+            return self.beliefs.version, self.commitments.version
+        return self.beliefs.version, -1
 
     # ------------------------------------------------------------------------- mental updates
 
@@ -319,7 +337,8 @@ class Interpreter:
     def update_capabilities(self) -> None:
         """Stage 3: recompute the capable actions; drop held commitments no longer capable."""
         mind = self.mind
-        if self._caps_version != mind.version:
+        version = self._capability_version()
+        if self._caps_version != version:
             caps = []
             for rule in self.compiled.capabilities:
                 self.instructions += self.costs.capability
@@ -329,16 +348,19 @@ class Interpreter:
                     if value not in caps:
                         caps.append(value)
             mind.capabilities = caps
-            self._caps_version = mind.version
-        for commitment in list(self.commitments.held):
-            if commitment.kind == "do" and commitment.status == "pending" and not self.capable(commitment.action):
+            self._caps_version = version
+        capable = self.capable
+        lost = [cm for cm in self.commitments.held
+                if cm.kind == "do" and cm.status == "pending" and not capable(cm.action)]
+        for commitment in lost:
+            if commitment.status == "pending":
                 self._end(commitment, "dropped", "no longer capable")
 
     def capable(self, action: Any) -> bool:
         """Whether the agent can do `action` now: not refrained, and a capability rule allows it,
         or it is a macro with a capable expansion (unless a capability rule names the macro: then
         only such rules decide), a combinator with a capable expansion, or a communicative action."""
-        version = self.mind.version
+        version = self._capability_version()
         if version != self._cap_version:
             self._cap_cache.clear()
             self._cap_version = version
@@ -349,7 +371,7 @@ class Interpreter:
         except TypeError:        # an unhashable value (a list from Python): no caching
             return self._capable(action)
         result = self._capable(action)
-        if version == self.mind.version:
+        if version == self._capability_version():
             self._cap_cache[action] = result
         return result
 
@@ -479,6 +501,18 @@ class Interpreter:
         """A communicative action through the agent's mail box (see RuntimeAgent.send)."""
         self.instructions += self.costs.send
         return (yield from self.host.send(kind, to, content, mode, timeout, reply, express))
+
+
+def _mentions(node: Any, kind: type) -> bool:
+    """Whether the AST `node` contains a node of class `kind`."""
+    if isinstance(node, kind):
+        return True
+    if isinstance(node, (list, tuple)):
+        return any(_mentions(n, kind) for n in node)
+    fields = getattr(node, "__dataclass_fields__", None)
+    if fields is None:
+        return False
+    return any(_mentions(getattr(node, f), kind) for f in fields if f != "span")
 
 
 def _fact_value(content: Any) -> tuple[Any, Any]:

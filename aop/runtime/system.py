@@ -149,6 +149,25 @@ def send_targets(agent: ast.Agent) -> set[str] | None:
     return targets
 
 
+def _agent_seeds(seed: Any, n: int) -> list:
+    """One Generator factory per agent: `default_rng` of the i-th child of the seed's SeedSequence
+    (what `SeedSequence(seed).spawn(n)[i]` gives), made only when an agent first draws."""
+    if isinstance(seed, np.random.SeedSequence):
+        return [_generator_of(child) for child in seed.spawn(n)]
+    root = np.random.SeedSequence(seed)
+    return [_child_generator(root, i) for i in range(n)]
+
+
+def _generator_of(seq: np.random.SeedSequence) -> Callable[[], np.random.Generator]:
+    return lambda: np.random.default_rng(seq)
+
+
+def _child_generator(root: np.random.SeedSequence, i: int) -> Callable[[], np.random.Generator]:
+    # the same child SeedSequence.spawn would make: same entropy, spawn key extended by i
+    return lambda: np.random.default_rng(np.random.SeedSequence(
+        root.entropy, spawn_key=root.spawn_key + (i,), pool_size=root.pool_size))
+
+
 class System:
     """Agents (with mail boxes, control modules, actions processes) and external ports on a kernel.
 
@@ -182,9 +201,9 @@ class System:
         self.externals: dict[str, ExternalPort] = {}
         self.steps = 0
         specs = list(specs)
-        seeds = (seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)) \
-            .spawn(len(specs))
-        compiled_cache: dict[int, tuple[CompiledAgent, dict]] = {}
+        seeds = _agent_seeds(seed, len(specs))
+        compiled_cache: dict[tuple, tuple[CompiledAgent, dict]] = {}
+        targets_cache: dict[int, set[str] | None] = {}
         names = [s.name or s.agent.name for s in specs]
         duplicates = {n for n, count in Counter(names).items() if count > 1}
         if duplicates:
@@ -201,7 +220,7 @@ class System:
             planned.append((spec, name, ss, compiled, bindings, port))
         for spec, name, ss, compiled, bindings, port in planned:
             agent = RuntimeAgent(compiled, name, bindings, port, spec.environment, costs=costs,
-                                 choice=choice, rng=np.random.default_rng(ss), period=spec.period,
+                                 choice=choice, rng=ss, period=spec.period,
                                  start=spec.start, snapshots=snapshots, trace_stages=trace_stages,
                                  history_length=history_length, extra_beliefs=dict(spec.beliefs or {}))
             self.agents[name] = agent
@@ -210,7 +229,13 @@ class System:
             port = self.bus.agent(ext)
             self.externals[ext] = ExternalPort(self, port)
         for spec, name, *_ in planned:
-            targets = set(spec.talks_to) if spec.talks_to is not None else send_targets(spec.agent)
+            if spec.talks_to is not None:
+                targets = set(spec.talks_to)
+            else:
+                key = id(spec.agent)
+                if key not in targets_cache:
+                    targets_cache[key] = send_targets(spec.agent)
+                targets = targets_cache[key]
             peers = set(self.agents) if targets is None else targets
             for peer in sorted(peers):
                 if peer not in self.bus.ports:
