@@ -296,19 +296,20 @@ def _compare_condition(node: ast.Compare) -> ConditionFn:
     op, left, right = _COMPARE[node.op], term(node.left), term(node.right)
     ordering = node.op not in ("==", "!=")
 
+    equal = node.op == "=="
+
     def compare(env: Env, mind: Any) -> Iterator[Env]:
+        # a test binds nothing: the answer is a tuple of at most one env (no generator to drive)
         beliefs = mind.beliefs
         try:
             a, b = left(env, beliefs), right(env, beliefs)
         except Unbound:
-            return
+            return ()
         if ordering:
             if not (_is_number(a) and _is_number(b)):
-                return
-            if op(a, b):
-                yield env
-        elif same(a, b) == (node.op == "=="):
-            yield env
+                return ()
+            return (env,) if op(a, b) else ()
+        return (env,) if same(a, b) == equal else ()
     return compare
 
 
