@@ -50,7 +50,10 @@ def draw_to(table: list[SettingSummary], output: AtomicOutput,
         stats = [s.metrics[metric] for s in table]
         means = [s.mean if s.mean is not None else 0.0 for s in stats]
         errors = [s.std if s.std is not None else 0.0 for s in stats]
-        axes.bar(positions, means, yerr=errors, capsize=3, color="tab:blue", alpha=0.8)
+        bars = axes.bar(positions, means, yerr=errors, capsize=3, color="tab:blue", alpha=0.8)
+        if metric == "collided":   # a rate of 0 draws no bar: write the rates
+            axes.bar_label(bars, labels=[f"{m:.2f}" if s.mean is not None else "" for m, s in zip(means, stats)],
+                           fontsize=8)
         for x, s in zip(positions, stats):
             if s.mean is None:   # no successful run of this setting
                 axes.annotate("n/a", (x, 0.0), ha="center", va="bottom", fontsize=8)
