@@ -86,11 +86,11 @@ def check_executor(executor: str, scheduler: str | None, workers: int | None) ->
 # -------------------------------------------------------------------------------------------- local
 
 def _context() -> multiprocessing.context.BaseContext:
-    """A start method that does not fork a process with threads: forkserver (with the run's modules
-    imported once, in the server) where there is one, else spawn."""
+    """A start method that does not fork a process with threads: forkserver where there is one, its
+    server warmed once by aop.sweep.warm (imports, the language's parser), else spawn."""
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["aop.sweep.worker", "aop.scenario.runner"])
+        context.set_forkserver_preload(["aop.sweep.warm"])
         return context
     return multiprocessing.get_context("spawn")
 
