@@ -2,10 +2,11 @@
 
 Ours: `aop.sweep.run(plan, executor="local")` — a forkserver process pool over the machine's cores,
 whose server imports the package and builds the language's parser once (aop.sweep.warm), each run
-validated and built in its worker; pool start-up is included. Anchor: what a shell loop would do — one `python -m aop run` subprocess per run, one
-after the other, each paying the interpreter's start-up and the package's imports. Both run the same
-8 runs: tank-test4 with seeds 0-7 for a short simulated time (seeds only, so that the anchor's
-`--seed` and `--duration` name exactly the same runs).
+validated and built in its worker; pool start-up is included. Anchor: what a shell loop would do —
+one `python -m aop run` subprocess per run, one after the other, each paying the interpreter's
+start-up and the package's imports. Both make the same 8 runs: tank-test4 with seeds 0-7 for a
+short simulated time (seeds only, so that the anchor's `--seed` and `--duration` name exactly the
+same runs).
 """
 
 from __future__ import annotations
