@@ -394,7 +394,8 @@ def test_bundled_scenarios_follow_the_paper():
         if name.startswith("sim-"):
             assert scenario.plant.kind == "vehicle" and scenario.sonar.beams_deg == (0.0, 30.0, 60.0, 90.0)
             assert scenario.sonar.max_range_m == 50.0
-            assert scenario.guidance.limit_survey_m == scenario.guidance.limit_collision_m == 25.0
+            # input 1: any forward echo within the sonar's 50 m; inputs 3 and 5 at 25 m (section 4.3)
+            assert scenario.guidance.limit_survey_m == 50.0 and scenario.guidance.limit_collision_m == 25.0
         else:
             carriage = scenario.plant.params
             assert scenario.plant.kind == "carriage"

@@ -60,7 +60,7 @@ def _params(doc: str):
 class VehicleParams:
     """`[plant.vehicle]`: the Pteroa-150 vertical-plane model (section 4)."""
 
-    surge_speed_m_s: float = option(1.5, doc="Constant forward (surge) speed U of eq. 14", unit="m/s", gt=0)
+    surge_speed_m_s: float = option(1.0, doc="Constant forward (surge) speed U of eq. 14", unit="m/s", gt=0)
     autopilot_period_s: float = option(0.1, doc="Sampling interval of the discrete elevator law, eq. 19",
                                        unit="s", gt=0)
     params: Mapping[str, Param] = _params("Further model parameters (hydrodynamic coefficients, gains)")
@@ -221,7 +221,7 @@ class GuidanceSection:
                                 what="guidance mode")
     z0_m: float = option(3.0, doc="Reference altitude z0", unit="m", gt=0)
     lambda_m: float = option(10.0, doc="Preview distance lambda of eqs. 4 and 11", unit="m", gt=0)
-    limit_survey_m: float = option(25.0, doc="Range limit of inputs 1 and 3 (Fig. 7)", unit="m", gt=0)
+    limit_survey_m: float = option(50.0, doc="Range limit of input 1 (Fig. 7): a forward echo nearer than this starts the survey", unit="m", gt=0)
     limit_collision_m: float = option(25.0, doc="Forward range limit of input 5 (Fig. 7) and of eq. 5",
                                       unit="m", gt=0)
     k: float = option(1.0, doc="Gain k >= 1 on b1 below z0 (eq. 7)", ge=1)
