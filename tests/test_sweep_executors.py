@@ -3,6 +3,9 @@ the plan's order; a failed run is a row with its error and does not stop the swe
 
 from __future__ import annotations
 
+import dataclasses
+import os
+
 import pytest
 
 from aop.sweep import WALL_TIME_COLUMNS, SweepError, comparable, plan, run
@@ -59,6 +62,19 @@ def test_dask_local_cluster_gives_the_same_rows(four_runs, local_rows):
     assert all(set(WALL_TIME_COLUMNS) <= set(r) for r in dask_rows)
 
 
+def test_a_scheduler_address_gives_the_same_rows(four_runs, local_rows):
+    from distributed import LocalCluster
+
+    rows, _ = local_rows
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        calls = []
+        dask_rows = run(four_runs, executor="dask", scheduler=cluster.scheduler_address,
+                        progress=lambda *a: calls.append(a))
+        assert cluster.workers, "the sweep leaves a cluster it did not start running"
+    assert comparable(dask_rows) == comparable(rows)
+    assert calls[-1] == (4, 4, 0)
+
+
 def test_a_failed_run_is_recorded_and_the_sweep_goes_on():
     # 0.15 s passes validation (a positive period) but is no multiple of the carriage's 0.1 s
     # control period: only building that run finds it.
@@ -73,6 +89,22 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on():
     assert failed["min_clearance_m"] is None and failed["trace_sha256"] is None
     assert rows[2]["sim_time_s"] == 5.0
     assert calls[-1] == (3, 3, 1)
+
+
+@dataclasses.dataclass(frozen=True)
+class DyingSpec(executors.RunSpec):
+    """A run whose worker process dies on it (as a crash in a C extension would)."""
+
+    def load(self):
+        os._exit(3)
+
+
+def test_a_worker_that_dies_fails_its_run_not_the_sweep():
+    good = plan("tank-test4", seeds=[0], settings={"duration_s": [2.0]})[0]
+    dying = DyingSpec(**{f.name: getattr(good, f.name) for f in dataclasses.fields(good)} | {"index": 1})
+    rows = run([good, dying], executor="local", workers=1)
+    assert [r["run"] for r in rows] == [0, 1]
+    assert rows[1]["status"] == "failed" and rows[1]["error"].startswith("the worker failed: ")
 
 
 def test_unknown_executor_and_bad_worker_counts_are_refused(four_runs):
