@@ -141,3 +141,17 @@ def test_progress_bar_shows_runs_done_and_failures():
     drawn = stream.getvalue().split("\r")[1:]
     assert drawn[0] == "tank-test4 [" + "." * 30 + "] 0/4 runs"
     assert drawn[1] == "tank-test4 [" + "#" * 22 + "." * 8 + "] 3/4 runs  1 failed\n"
+
+
+def test_ctrl_c_exits_130_with_no_output(tmp_path, capsys, monkeypatch):
+    from aop.sweep import executors
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(executors, "run", interrupted)
+    status = main(["sweep", "tank-test4", "--seeds", "0", *SHORT, "--out", str(tmp_path / "r.csv"),
+                   "--plot", str(tmp_path / "p.png")])
+    assert status == 130
+    assert "error: interrupted; no output file was written" in capsys.readouterr().err
+    assert os.listdir(tmp_path) == []
