@@ -150,9 +150,11 @@ def plan(scenario: Scenario | str | Path, *, seeds: Iterable[int],
             grid, seed_list or [base_scenario.seed], terrain_list or [(None, None)])):
         specs.append(RunSpec(index, reference, text, base, setting, seed, terrain, terrain_path,
                              base_scenario.name))
+    # What RunSpec.load starts from, read once for the whole plan.
+    original = load(reference) if text is None else parse_scenario(text, reference)
     for spec in specs:
         try:
-            spec.load()
+            original.with_overrides(spec.overrides())
         except ScenarioError as error:
             problems.extend(p.render() for p in error.problems)
     if problems:
