@@ -49,6 +49,13 @@ def test_rows_flatten_the_summary(constructed_rows):
     assert set(failed) == set(row), "failed rows have the same columns"
 
 
+def test_summary_keys_added_later_are_kept_flat(constructed_rows):
+    spec = plan("tank-test4", seeds=[0])[0]
+    summary = _summary(0, 1.0, False, {"q0": 20.0}) | {"cpu": {"pilot_t": 0.25}, "events": [1, 2]}
+    row = ok_row(spec, summary)
+    assert (row["cpu.pilot_t"], row["events"]) == (0.25, "[1, 2]")
+
+
 @pytest.mark.parametrize("suffix", [".csv", ".parquet"])
 def test_results_round_trip(tmp_path, constructed_rows, suffix):
     path = write_results(constructed_rows, tmp_path / f"results{suffix}")

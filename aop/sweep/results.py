@@ -48,7 +48,23 @@ def ok_row(spec: RunSpec, summary: Mapping[str, Any]) -> dict[str, Any]:
     state_time = dict(summary["state_time_s"])
     for state in [*STATES, *sorted(set(state_time) - set(STATES))]:
         row[f"state_time_s.{state}"] = float(state_time.get(state, 0.0))
+    for key, value in summary.items():   # keys a newer summary may add: kept, flattened
+        if key not in _KNOWN_SUMMARY_KEYS:
+            row.update(_flatten(key, value))
     return row
+
+
+_KNOWN_SUMMARY_KEYS = frozenset({"scenario", "seed", "state_time_s", *SUMMARY_COLUMNS})
+
+
+def _flatten(key: str, value: Any) -> dict[str, Any]:
+    """`{key: value}` with a dict value spread over dotted keys and a list as JSON text."""
+    if isinstance(value, Mapping):
+        out: dict[str, Any] = {}
+        for inner, item in value.items():
+            out.update(_flatten(f"{key}.{inner}", item))
+        return out
+    return {key: json.dumps(value) if isinstance(value, list | tuple) else value}
 
 
 def failed_row(spec: RunSpec, error: str) -> dict[str, Any]:
