@@ -5,9 +5,11 @@
     aop run --list
 
 SCENARIO is a scenario TOML file or the name of a bundled one. Exit status 0 when the run finished
-(a collision is a result), 2 for bad input with one `error: ...` line per problem on stderr, 130
-when interrupted (Ctrl-C); no output file is left by a run that did not finish. docs/running.md
-describes the outputs.
+(a collision is a result), 2 for bad input with one `error: ...` line per problem on stderr, 3 when
+the simulated agent system deadlocked (the report, with the wait-for cycle, on stderr), 4 when an
+agent's action ran away (over its virtual-CPU budget), 1 when the simulation failed otherwise (a
+bug), 130 when interrupted (Ctrl-C); no output file is left by a run that did not finish.
+docs/running.md describes the outputs, docs/faults.md the faults and these statuses.
 """
 
 from __future__ import annotations
@@ -18,7 +20,10 @@ import sys
 from pathlib import Path
 
 EXIT_OK = 0
+EXIT_SIMULATION_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_DEADLOCK = 3
+EXIT_RUNAWAY = 4
 EXIT_INTERRUPTED = 130
 
 
@@ -55,7 +60,8 @@ def register(subparsers) -> None:
     parser.add_argument("--terrain", metavar="CSV", help="replace the terrain by a CSV file (header x,depth)")
     parser.add_argument("--seed", type=_seed, metavar="N", help="root seed (non-negative integer)")
     parser.add_argument("--duration", type=_duration, metavar="S", help="simulated seconds to run")
-    parser.add_argument("--fault", action="append", metavar="SPEC", help="inject a fault (not available yet)")
+    parser.add_argument("--fault", action="append", metavar="SPEC", help="inject a fault (repeatable): kill:AGENT@T, drop:A->B:P, delay:A->B:S, "
+                             "sonar:BEAM:dropout:P, sonar:BEAM:stuck@T (docs/faults.md)")
     parser.add_argument("--trace", metavar="OUT.jsonl", help="write the trace (JSON Lines)")
     parser.add_argument("--summary", metavar="OUT.json", help="write the summary (JSON)")
     parser.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording (docs/recording.md)")
@@ -84,8 +90,12 @@ def run_command(args: argparse.Namespace) -> int:
     problems = []
     if args.spawn and args.rerun is None:
         problems.append("error: --spawn needs --rerun OUT.rrd")
-    if args.fault:
-        problems.append("error: --fault is not available yet")
+    from aop.scenario.faults import FaultSpecError, parse_fault
+    for spec in args.fault or ():
+        try:
+            parse_fault(spec)
+        except FaultSpecError as error:
+            problems.append(error.render())
     if args.scenario is None:
         problems.append("error: give a SCENARIO (a .toml file or a bundled name; see 'aop run --list')")
     if problems:
@@ -103,13 +113,14 @@ def run_command(args: argparse.Namespace) -> int:
             scenario = scenario.with_overrides(overrides)
     except ScenarioError as error:
         return _errors([p.render() for p in error.problems])
-    return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError))
+    return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError, FaultSpecError))
 
 
 def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
     from aop.lang.diagnostics import DiagnosticError
+    from aop.scenario.faults import FaultSpecError
     from aop.scenario.progress import ProgressBar
-    from aop.scenario.runner import run_scenario
+    from aop.scenario.runner import RunawayAgent, RunFailure, SimulationDeadlock, run_scenario
 
     bar = ProgressBar(sys.stderr, f"{scenario.name} ") if not args.no_progress and sys.stderr.isatty() else None
     recorder = None
@@ -123,7 +134,18 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
             return _errors([f"error: cannot write {args.rerun}: {error.strerror or error}"])
     try:
         result = run_scenario(scenario, trace_path=args.trace, summary_path=args.summary, progress=bar,
-                              recorder=recorder)
+                              recorder=recorder, faults=tuple(args.fault or ()))
+    except RunFailure as error:
+        if bar:
+            bar.close()
+        lines = error.report.splitlines()
+        print(f"error: {lines[0]}", file=sys.stderr)
+        for line in lines[1:]:
+            print(f"  {line}", file=sys.stderr)
+        print("error: no output file was written", file=sys.stderr)
+        if isinstance(error, SimulationDeadlock):
+            return EXIT_DEADLOCK
+        return EXIT_RUNAWAY if isinstance(error, RunawayAgent) else EXIT_SIMULATION_FAILED
     except KeyboardInterrupt:
         if bar:
             bar.close()
@@ -141,6 +163,8 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
             for d in error.diagnostics:
                 print(d.render(), file=sys.stderr)
             return EXIT_BAD_INPUT
+        if isinstance(error, FaultSpecError):
+            return _errors([error.render()])
         if hasattr(error, "problems"):
             return _errors([p.render() for p in error.problems])
         if hasattr(error, "items") and not hasattr(error, "render"):

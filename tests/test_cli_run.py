@@ -79,10 +79,20 @@ def test_bad_flag_values(capsys, flag, value, word):
     assert line.startswith("error:") and word in line and value in line
 
 
-def test_fault_flag_is_not_available_yet(capsys, tmp_path):
-    status, _, err = run(capsys, "tank-test1", "--fault", "kill:mapper@1", *SHORT)
-    assert status == 2
-    assert error_lines(err) == ["error: --fault is not available yet"]
+def test_fault_on_an_agent_the_scenario_lacks_is_one_error_line(capsys, tmp_path):
+    summary = tmp_path / "s.json"
+    status, out, err = run(capsys, "tank-test1", "--fault", "kill:mapper@1", "--summary", str(summary), *SHORT)
+    assert status == 2 and out == "" and not summary.exists()
+    [line] = error_lines(err)
+    assert line.startswith("error: fault 'kill:mapper@1': unknown agent 'mapper'")
+
+
+def test_fault_flag_is_applied_and_summarised(capsys, tmp_path):
+    summary = tmp_path / "s.json"
+    status, _, _ = run(capsys, "tank-test1", "--fault", "kill:sonar@2", "--summary", str(summary), *SHORT)
+    assert status == 0
+    [fault] = json.loads(summary.read_text())["faults"]
+    assert fault["spec"] == "kill:sonar@2" and fault["activated_at"] == 2.0
 
 
 def test_rerun_writes_a_recording_beside_the_summary(capsys, tmp_path, monkeypatch):

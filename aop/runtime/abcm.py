@@ -48,7 +48,7 @@ from collections import deque
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Generator
 
-from .channels import Input, Timeout, alt
+from .channels import Input, Timeout, after, alt
 from .errors import RuntimeModelError
 from .kernel import Kernel
 from .links import payload_bytes
@@ -254,6 +254,7 @@ class MessageBus:
         self._incoming: dict[str, list] = {}
         self._outgoing: dict[str, dict[str, tuple]] = {}
         self._routes_ok: set[tuple[str, str]] = set()
+        self._taps: dict[tuple[str, str], Callable[[Message], float | None]] = {}
 
     def agent(self, name: str, processor: str | None = None) -> AgentPort:
         """Register agent `name` and create its mail box process; with `connect="all"` also its
@@ -314,6 +315,23 @@ class MessageBus:
             self.kernel.network.route(pa, pb)
         self._routes_ok.add((a, b))
 
+    # ----- faults (aop.scenario.faults) ---------------------------------------------------------------
+
+    def tap(self, sender: str, receiver: str, verdict: Callable[[Message], float | None]) -> None:
+        """Pass every message from `sender` to `receiver` through `verdict(msg)` in the sender's
+        courier: None loses it, a time holds it until then (a delay); order per pair is kept."""
+        self._taps[(sender, receiver)] = verdict
+
+    def lose_messages_to(self, name: str) -> None:
+        """Agent `name` is dead (its processor killed): from now on every message to it is lost on
+        arrival — a sink reads each channel into its mail box — and its mail box never restarts."""
+        port = self.ports[name]
+        port.started = True
+        for wire in self._incoming[name]:
+            if wire._reader is None or wire._reader.state != "live":
+                wire._reader = None
+                self.kernel.spawn(_sink(wire), name=f"{wire.name}.lost", daemon=True, channels=(wire,))
+
     def _connect(self, sender: str, receiver: str) -> None:
         """Channel sender → receiver's mail box, and the courier on the sender's side that writes it.
         Pairs with no route get no channel; sending between them raises NoRouteError."""
@@ -326,7 +344,7 @@ class MessageBus:
         give = self.kernel.channel(f"{sender}->{receiver}.give")
         self._incoming[receiver].append(wire)
         self._outgoing[sender][receiver] = (ready, give, deque(), deque(), self.ports[receiver])
-        self.kernel.spawn(_courier(ready, give, wire), name=f"{sender}->{receiver}.courier",
+        self.kernel.spawn(_courier(ready, give, wire, self._taps), name=f"{sender}->{receiver}.courier",
                           processor=src, priority=HIGH, daemon=True, channels=(ready, give, wire))
 
     def _mailbox(self, port: AgentPort) -> Generator:
@@ -401,9 +419,29 @@ class MessageBus:
                     yield resp.write(TIMEOUT)
 
 
-def _courier(ready: Any, give: Any, wire: Any) -> Generator:
-    """Ask the mail box for the next message to one receiver and write it on the wire (blocking)."""
+def _courier(ready: Any, give: Any, wire: Any, taps: dict | None = None) -> Generator:
+    """Ask the mail box for the next message to one receiver and write it on the wire (blocking).
+    With a tap on the pair (`MessageBus.tap`, fault injection) the message may be lost or held."""
     while True:
         yield ready.write(None)
         msg = yield give.read()
+        if taps:
+            due = _tapped(taps, msg)
+            if due is None:
+                continue
+            if due > msg.sent_at:
+                yield after(due)
         yield wire.write(msg)
+
+
+def _sink(wire: Any) -> Generator:
+    """Read and forget every message on `wire`: the far end of a dead link."""
+    while True:
+        yield wire.read()
+
+
+def _tapped(taps: dict, msg: Message) -> float | None:
+    """The tap's verdict on `msg`: None (lost) or the time it may go on the wire (its send time
+    when the pair has no tap)."""
+    tap = taps.get((msg.sender, msg.receiver))
+    return msg.sent_at if tap is None else tap(msg)

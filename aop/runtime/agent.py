@@ -413,8 +413,44 @@ class RuntimeAgent:
             trace.emit("action", agent=self.name, action=name, args=list(args))
         result = binding.fn(self.ctx, *args)
         if binding.is_generator:
-            result = yield from result
+            result = yield from (result if self.cpu_budget_s is None else self._budgeted(name, result))
         return result
+
+    cpu_budget_s: float | None = None
+    """Virtual CPU time one primitive action may charge before it is stopped as a runaway
+    (RunawayAction); None: no limit. Set per agent by the scenario wiring."""
+
+    def _budgeted(self, name: str, action: Generator) -> Generator:
+        """Drive a generator action, adding up the CPU its compute commands charge; past the
+        budget, close it and raise RunawayAction naming the agent and the action."""
+        from .channels import Compute, ComputeThenWait
+        from .errors import RunawayAction
+
+        cpu = self.kernel.processors.get(self.kernel.network.node_of(self.port.processor)) \
+            if self.kernel.network is not None and self.port.processor is not None else None
+        cost = cpu.cost if cpu is not None else None
+        budget, charged = self.cpu_budget_s, 0.0
+        value: Any = None
+        error: BaseException | None = None
+        while True:
+            try:
+                cmd = action.throw(error) if error is not None else action.send(value)
+            except StopIteration as stop:
+                return stop.value
+            error = None
+            if cmd.__class__ is Compute or cmd.__class__ is ComputeThenWait:
+                charged += cmd.seconds + (cost.seconds(cmd.instructions, cmd.flops) if cost is not None
+                                          else cmd.instructions / 10e6 + cmd.flops / 1.5e6)
+                if charged > budget:
+                    action.close()
+                    raise RunawayAction(self.name, name, charged, budget)
+            try:
+                value = yield cmd
+            except GeneratorExit:
+                action.close()
+                raise
+            except BaseException as exc:      # thrown in by the kernel (poison): pass it on
+                error = exc
 
 
 def _content_name(kind: str, content: Any) -> Any:

@@ -69,3 +69,16 @@ class DeadlockError(RuntimeModelError):
     def __init__(self, deadlock: Any):
         super().__init__(str(deadlock))
         self.deadlock = deadlock
+
+
+class RunawayAction(RuntimeModelError):
+    """A primitive action charged more virtual CPU time than its agent's budget allows (it keeps
+    yielding compute() and never completes): `agent`, `action`, `charged_s`, `budget_s`."""
+
+    def __init__(self, agent: str, action: str, charged_s: float, budget_s: float):
+        super().__init__(f"agent {agent!r}: action '{action}' charged {charged_s:.6g} s of virtual CPU "
+                         f"without completing, over its budget of {budget_s:.6g} s (a runaway action)")
+        self.agent = agent
+        self.action = action
+        self.charged_s = charged_s
+        self.budget_s = budget_s

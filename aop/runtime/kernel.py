@@ -119,6 +119,11 @@ def _channels_in(gen: Generator) -> tuple[Channel, ...]:
     return tuple(dict.fromkeys(found))
 
 
+def _dead_resume(*_args: Any) -> None:
+    """What resuming a killed process does: nothing (it blocks on no command)."""
+    return None
+
+
 class StopReason(str, enum.Enum):
     """Why `Kernel.run` returned."""
 
@@ -324,6 +329,54 @@ class Kernel:
             ch._writer = None
             ch._value = None
             self._wake(w, _Control("throw", ChannelPoisoned(ch.name)))
+
+    # ----- faults -----------------------------------------------------------------------------------
+
+    def kill_processor(self, name: str) -> list[Process]:
+        """Stop processor `name` now (a transputer failure): every live process placed on it ends
+        with state "killed" and is taken off the channels it waits on; whatever would resume it
+        later (a timer, a CPU grant) finds it gone. Channels into it are left without a reader:
+        the caller decides what becomes of messages sent there (aop.runtime.abcm `MessageBus.
+        lose_messages_to` makes them lost). Returns the killed processes, in spawn order.
+        """
+        cpu = self.processors.get(self.network.node_of(name) if self.network is not None else name)
+        if cpu is None:
+            raise TopologyError(f"kill_processor: unknown processor {name!r}", item=name)
+        victims = [p for p in self._live if p.cpu is cpu]
+        cpu.queues[0].clear()
+        cpu.queues[1].clear()
+        cpu.running = None
+        cpu.compute_end = _NEG_INF
+        for proc in victims:
+            cmd = proc.waiting
+            channels = []
+            if cmd.__class__ is Read:
+                channels = [cmd.channel]
+            elif cmd.__class__ is Alt:
+                channels = [g.channel for g in cmd.guards if g.__class__ is Input]
+            elif cmd.__class__ in (Write, RoutedWrite):
+                channels = [cmd.channel]
+            for ch in channels:
+                if ch._reader is proc:
+                    ch._reader = None
+                if ch._writer is proc:
+                    ch._writer = None
+                    ch._value = None
+            proc.alt = None
+            proc.token += 1
+            proc.alt_token += 1
+            proc.send = proc.throw = _dead_resume      # stale wake-ups resume nothing
+            try:
+                proc.gen.close()
+            except RuntimeError:                       # it yielded in a finally: it is dead all the same
+                pass
+            self._finish(proc, "killed", None)
+            cpu.running = None
+        dead = set(victims)
+        keep = [entry for entry in self._ready if entry[0] not in dead]
+        self._ready.clear()
+        self._ready.extend(keep)
+        return victims
 
     # ----- reports ----------------------------------------------------------------------------------
 

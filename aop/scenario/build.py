@@ -287,6 +287,7 @@ class World:
         self._rec = np.empty((capacity, 4))
         self._record()
         self.collided = False
+        self.ping_filter = None     # (time, ranges, echo, max ranges) -> (ranges, echo): beam faults
         self._budget = 0.0          # path length that may be flown before the next collision check
         self._check_collision(0.0)
 
@@ -403,6 +404,8 @@ class World:
         if self._dropout > 0 and drop.any():
             ranges = np.where(drop, self._max_ranges, ranges)
             echo = echo & ~drop
+        if self.ping_filter is not None:       # injected beam faults (aop.scenario.faults)
+            ranges, echo = self.ping_filter(self.time, np.asarray(ranges), np.asarray(echo), self._max_ranges)
         e = self.estimate()
         return SonarData(self.time, tuple(ranges.tolist()), tuple(bool(v) for v in echo),
                          tuple(float(v) for v in mounts), self._max_ranges, e.x, e.z, e.theta, e.q, e.z_rate)
@@ -551,6 +554,7 @@ class BuiltSystem:
     terrain: Terrain
     environments: dict[str, Any]
     sample_every: int
+    faults: Any = None          # the FaultInjector (aop.scenario.faults): its summary() is the run's faults
 
     @property
     def pilot(self) -> Any:
@@ -558,11 +562,13 @@ class BuiltSystem:
         return self.environments.get("pilot")
 
 
-def build(scenario: Scenario, trace: Any = None) -> BuiltSystem:
+def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> BuiltSystem:
     """Wire `scenario` on a new kernel (with `trace`, a Trace or None) and return it, not yet run.
 
+    `faults`: fault specs to inject besides the scenario's [[faults]] (the command line's --fault;
+    aop.scenario.faults has the grammar); the injector is `BuiltSystem.faults`.
     Raises InputError (terrain CSV), aop.lang DiagnosticError (.aop programs), RunInputError
-    (a scenario value the models reject) — all bad input, each located.
+    (a scenario value the models reject), FaultSpecError (a bad fault spec) — all bad input, each located.
     """
     from aop.agents.cooperative import BeamLayout, TerrainFollowingPilot
     from aop.agents.mapper import MapperEnvironment
@@ -572,8 +578,9 @@ def build(scenario: Scenario, trace: Any = None) -> BuiltSystem:
     from aop.runtime import HIGH, Kernel, after, halt
     from aop.runtime.system import AgentSpec as RuntimeAgentSpec, System
 
-    if scenario.faults:
-        raise _problem(scenario, ("faults",), "fault injection is not available yet")
+    from aop.scenario.faults import FaultInjector, check_faults
+
+    fault_list = check_faults(scenario, faults)
     programs = load_programs(scenario)
     modules = {name: _import_module(scenario, name) for name in scenario.agents}
     seeds = derive_seeds(scenario.seed)
@@ -660,4 +667,21 @@ def build(scenario: Scenario, trace: Any = None) -> BuiltSystem:
     kernel.spawn(world_clock(), "world")
     if command_channel is not None:
         kernel.spawn(actuator_driver(), "plant.actuators", processor=plant_node, priority=HIGH, daemon=True)
-    return BuiltSystem(scenario, kernel, system, world, terrain, environments, sample_every)
+    _set_cpu_budgets(scenario, system)
+    built = BuiltSystem(scenario, kernel, system, world, terrain, environments, sample_every)
+    built.faults = FaultInjector(built, fault_list, seeds["faults"])
+    built.faults.install()
+    return built
+
+
+DEFAULT_CPU_BUDGET_PERIODS = 10.0
+"""An agent's default runaway budget: one primitive action may charge this many of the agent's
+tick periods of virtual CPU (docs/faults.md)."""
+
+
+def _set_cpu_budgets(scenario: Scenario, system: Any) -> None:
+    """Each agent's runaway budget: `[agents.NAME] cpu_budget_s`, else DEFAULT_CPU_BUDGET_PERIODS periods."""
+    for name, agent in system.agents.items():
+        spec = scenario.agents.get(name)
+        budget = getattr(spec, "cpu_budget_s", None) if spec is not None else None
+        agent.cpu_budget_s = budget if budget is not None else DEFAULT_CPU_BUDGET_PERIODS * agent.period

@@ -25,7 +25,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -47,7 +47,30 @@ PROGRESS_INTERVAL_S = 1.0    # simulated seconds between progress reports
 
 
 class RunFailure(RuntimeError):
-    """The simulation itself failed (a deadlock or a process error): a bug, not bad input."""
+    """The simulation itself failed (a deadlock or a process error): a bug, not bad input.
+    `report` is the readable account (several lines)."""
+
+    def __init__(self, report: str):
+        super().__init__(report)
+        self.report = report
+
+
+class SimulationDeadlock(RunFailure):
+    """Nothing could run and no timer was pending: `report` lists each blocked process, what it
+    waits on and the wait-for cycle (aop.runtime's Deadlock); `deadlock` is that report object."""
+
+    def __init__(self, report: str, deadlock: Any = None):
+        super().__init__(report)
+        self.deadlock = deadlock
+
+
+class RunawayAgent(RunFailure):
+    """A primitive action charged more virtual CPU than its agent's budget (`agent`, `action`)."""
+
+    def __init__(self, report: str, agent: str, action: str):
+        super().__init__(report)
+        self.agent = agent
+        self.action = action
 
 
 class AgentTrace(Trace):
@@ -104,7 +127,7 @@ class _AtomicFile:
 def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | None = None,
                  summary_path: str | os.PathLike[str] | None = None,
                  progress: Callable[[float, float, float], None] | None = None,
-                 keep_trace: bool = False, recorder: Any = None) -> RunResult:
+                 keep_trace: bool = False, recorder: Any = None, faults: Sequence[str] = ()) -> RunResult:
     """Run `scenario` to `duration_s` or its first collision and return the RunResult.
 
     `trace_path` / `summary_path`: files to write (atomically, only on success). `progress(sim_time,
@@ -113,7 +136,9 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
     attached to the built system and closed on success, aborted on failure. Raises the bad-input errors of `build` (InputError,
     DiagnosticError, RunInputError, ScenarioError), OSError for an output that cannot be written
     (before the run starts), RunFailure if the simulation deadlocks; KeyboardInterrupt passes
-    through after the temporary files are removed.
+    through after the temporary files are removed. `faults`: fault specs injected besides the
+    scenario's [[faults]] (FaultSpecError when bad). Raises SimulationDeadlock on a deadlock,
+    RunawayAgent on a runaway action, RunFailure on another process failure (all RunFailure).
     """
     outputs: list[_AtomicFile] = []
     try:
@@ -124,7 +149,7 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
         if summary_file is not None:
             outputs.append(summary_file)
         trace = AgentTrace(stream=trace_file.file if trace_file else None, keep=keep_trace)
-        built = build(scenario, trace)
+        built = build(scenario, trace, faults)
         if recorder is not None:
             recorder.attach(built)
         wall_start = time.perf_counter()
@@ -155,15 +180,29 @@ def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
     t = 0.0
     while t < duration:
         t = min(duration, t + PROGRESS_INTERVAL_S)
-        result = kernel.run(until=t)
+        result = _run_slice(kernel, t)
         if result.reason is StopReason.STOPPED:
             break
         if result.reason is StopReason.DEADLOCK:
-            raise RunFailure(f"the simulation deadlocked: {result.message}")
+            raise SimulationDeadlock(f"the simulation deadlocked: {result.message}", result.deadlock)
         if progress is not None:
             progress(kernel.now, duration, time.perf_counter() - wall_start)
     if progress is not None:
         progress(kernel.now, duration, time.perf_counter() - wall_start)
+
+
+def _run_slice(kernel: Any, until: float) -> Any:
+    """`kernel.run(until=...)`, a failed process turned into the RunFailure that says what failed."""
+    from aop.runtime import ProcessFailed
+    from aop.runtime.errors import RunawayAction
+
+    try:
+        return kernel.run(until=until)
+    except ProcessFailed as error:
+        cause = error.original
+        if isinstance(cause, RunawayAction):
+            raise RunawayAgent(f"runaway agent at t={error.time:.6g} s: {cause}", cause.agent, cause.action) from error
+        raise RunFailure(f"the simulation failed: {error}") from error
 
 
 def summarize_run(built: BuiltSystem, trace: Trace, wall_time_s: float) -> dict[str, Any]:
@@ -188,7 +227,7 @@ def summarize_run(built: BuiltSystem, trace: Trace, wall_time_s: float) -> dict[
                              "mean_altitude_m", "altitude_rms_error_m", "pitch_reversals", "state_time_s")},
         "messages": built.system.messages,
         "deadline_misses": built.system.deadline_misses,
-        "faults": [],
+        "faults": built.faults.summary() if built.faults is not None else [],
         "trace_sha256": trace.sha256(),
     }
     return {key: _json_ready(summary[key]) for key in SUMMARY_KEYS}

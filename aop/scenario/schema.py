@@ -289,6 +289,8 @@ class AgentSpec:
     period_s: float | None = option(None, doc="Tick period (none: the period the program declares)",
                                     unit="s", gt=0)
     transputer: str = option(doc="Processor the agent runs on (a name in network.processors)")
+    cpu_budget_s: float | None = option(None, doc="Virtual CPU one primitive action may charge before it is "
+                                                  "stopped as a runaway (none: 10 tick periods)", unit="s", gt=0)
 
 
 @dataclass(frozen=True, kw_only=True)
