@@ -27,6 +27,7 @@ state change as kind "state"; `PilotEnvironment.states` logs (time, state) for `
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -44,7 +45,16 @@ actions = Actions("pilot")
 
 MANEUVERS = {TERRAIN_FOLLOWING: "follow.terrain", SURVEY: "investigate.terrain",
              ATTENTION: "careful.terrain.following", COLLISION_AVOIDANCE: "collision.avoidance.near.terrain"}
-OTHER_MANEUVERS = ("cruise.at.constant.depth", "emerge")
+WIDE_FOLLOWING = "follow.terrain.wide"
+OTHER_MANEUVERS = (WIDE_FOLLOWING, "cruise.at.constant.depth", "emerge")
+
+# Graceful degradation (the paper's §2.1.1; docs/faults.md): the mapper is believed unavailable
+# after this many consecutive queries without an answer in time (3 × the 0.2 s timeout: over a
+# second of silence, three guidance samples), and meanwhile the pilot follows the terrain with its
+# reference altitude z0 raised by this factor — the map's view of obstacles beyond the sonar's
+# beams is lost, so the margin that view bought is taken back in altitude.
+MAPPER_TIMEOUTS_UNAVAILABLE = 3
+WIDE_MARGIN_FACTOR = 1.5
 
 
 @dataclass
@@ -80,6 +90,18 @@ class PilotEnvironment:
     pure_los: bool = False
     los_point: tuple[float, float] | None = None
     last_pitch_command: float | None = None
+    # graceful degradation: the mapper's health as the pilot sees it
+    mapper_available: bool = True
+    mapper_misses: int = 0                      # consecutive queries unanswered in time
+    unavailable_since: float = math.nan
+    degraded: list[tuple[float, float]] = field(default_factory=list)   # closed (from, to) spans
+    wide_laws: TerrainFollowingPilot | None = None
+
+    def degraded_s(self, now: float) -> float:
+        """Seconds the pilot has believed the mapper unavailable, up to `now`."""
+        open_span = 0.0 if self.mapper_available else now - self.unavailable_since
+        return sum(b - a for a, b in self.degraded) + open_span
+
 
 
 @actions.primitive("perceive", instructions=2500)
@@ -94,7 +116,7 @@ def perceive(ctx) -> bool:
                       np.asarray(data.echo), np.asarray(data.mount_deg))
     env.percept = percept
     env.samples += 1
-    env.tf, _ = laws.terrain_following(percept)
+    env.tf, _ = _following_laws(env).terrain_following(percept)
     env.forward = laws.forward_point(percept) if laws.forward_looking(percept) else None
     env.answer, env.mapper_free, env.query_time = None, None, math.nan
     origin = None
@@ -105,6 +127,8 @@ def perceive(ctx) -> bool:
             fan = laws.fan(percept)
             if fan.forward_echo and laws.params.collision_range <= fan.forward < laws.params.survey_range:
                 origin = env.forward                                 # input 1: about the obstacle
+    if env.cooperative and not env.mapper_available and origin is None:
+        origin = _probe_origin(env)
     if origin is not None:
         ctx.believe("reference.coordinates", (float(origin[0]), float(origin[1])))
     needed = "needed" if origin is not None else "unneeded"
@@ -148,6 +172,7 @@ def update_safety(ctx) -> bool:
     else:
         answer = _fresh_answer(ctx, env)
         env.answer = answer
+        _track_mapper(ctx, env, answer)
         env.mapper_free = None if answer is None else bool(answer.found and answer.free_over)
         fan = laws.fan(percept)
         reference = env.reference if state != TERRAIN_FOLLOWING else None
@@ -188,8 +213,12 @@ def update_safety(ctx) -> bool:
         next_state = FIG7.step(state, symbol)
         if next_state != TERRAIN_FOLLOWING and env.reference is None:
             next_state = TERRAIN_FOLLOWING          # nothing to survey or avoid without a reference
+        if not env.mapper_available and next_state in (SURVEY, ATTENTION):
+            next_state = TERRAIN_FOLLOWING          # survey and attention need the map
     env.symbol = symbol
     safe = MANEUVERS[next_state]
+    if next_state == TERRAIN_FOLLOWING and not env.mapper_available:
+        safe = WIDE_FOLLOWING
     for maneuver in (*MANEUVERS.values(), *OTHER_MANEUVERS):
         value = "safe" if maneuver == safe else "unsafe"
         if ctx.belief(maneuver) != value:
@@ -199,6 +228,53 @@ def update_safety(ctx) -> bool:
         env.states.append((ctx.now, next_state))
         ctx.emit("state", state=next_state, symbol=symbol, previous=state)
     return True
+
+
+# ------------------------------------------------------------------------- graceful degradation
+
+def _following_laws(env: PilotEnvironment) -> TerrainFollowingPilot:
+    """The laws the terrain-following command comes from: the scenario's, or while the mapper is
+    unavailable the same laws with z0 × WIDE_MARGIN_FACTOR."""
+    if env.mapper_available:
+        return env.laws
+    if env.wide_laws is None:
+        laws = env.laws
+        wide = dataclasses.replace(laws.params, z0=laws.params.z0 * WIDE_MARGIN_FACTOR)
+        env.wide_laws = TerrainFollowingPilot(wide, laws.layout, law=laws.law, platform=laws.platform,
+                                              speed=laws.speed)
+    return env.wide_laws
+
+
+def _probe_origin(env: PilotEnvironment) -> tuple[float, float]:
+    """Where a probe of an unavailable mapper looks when the sample needs no window: ahead along
+    the forward beam if it sees something, else just below the vehicle."""
+    if env.forward is not None:
+        return env.forward
+    return (env.percept.x, env.percept.z + env.laws.params.z0)
+
+
+def _track_mapper(ctx, env: PilotEnvironment, answer: Any) -> None:
+    """Update the belief `mapper` (available / unavailable) from this sample's consultation.
+
+    Available: a query unanswered in time (no fresh answer) counts a miss, an answer resets the
+    count; MAPPER_TIMEOUTS_UNAVAILABLE misses in a row make it unavailable. Unavailable: any answer
+    from the mapper believed since it became so (a probe's, however late) makes it available.
+    """
+    if env.mapper_available:
+        if math.isnan(env.query_time):
+            return                                      # not consulted this sample
+        env.mapper_misses = 0 if answer is not None else env.mapper_misses + 1
+        if env.mapper_misses < MAPPER_TIMEOUTS_UNAVAILABLE:
+            return
+        env.mapper_available, env.unavailable_since = False, ctx.now
+    else:
+        record = ctx.mind.beliefs.records.get("highest.obstacle")
+        if record is None or record.source != "mapper" or record.time <= env.unavailable_since:
+            return
+        env.mapper_available, env.mapper_misses = True, 0
+        env.degraded.append((env.unavailable_since, ctx.now))
+    value = "available" if env.mapper_available else "unavailable"
+    ctx.believe("mapper", value)
 
 
 def _steeper(laws: TerrainFollowingPilot, percept: Percept, reference, forward):
@@ -254,6 +330,16 @@ def follow_terrain(ctx):
     if env.percept is None:
         return False
     return (yield from _send(ctx, env, env.tf, "follow.terrain"))
+
+
+@actions.primitive("follow.terrain.wide", instructions=1500)
+def follow_terrain_wide(ctx):
+    """q0 without the mapper: the terrain-following law with z0 × WIDE_MARGIN_FACTOR (perceive
+    computed the command with the wide laws)."""
+    env: PilotEnvironment = ctx.env
+    if env.percept is None:
+        return False
+    return (yield from _send(ctx, env, env.tf, WIDE_FOLLOWING))
 
 
 @actions.primitive("investigate.terrain", instructions=1500)
