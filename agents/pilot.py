@@ -45,8 +45,7 @@ actions = Actions("pilot")
 
 MANEUVERS = {TERRAIN_FOLLOWING: "follow.terrain", SURVEY: "investigate.terrain",
              ATTENTION: "careful.terrain.following", COLLISION_AVOIDANCE: "collision.avoidance.near.terrain"}
-WIDE_FOLLOWING = "follow.terrain.wide"
-OTHER_MANEUVERS = (WIDE_FOLLOWING, "cruise.at.constant.depth", "emerge")
+OTHER_MANEUVERS = ("cruise.at.constant.depth", "emerge")
 
 # Graceful degradation (the paper's §2.1.1; docs/faults.md): the mapper is believed unavailable
 # after this many consecutive queries without an answer in time (3 × the 0.2 s timeout: over a
@@ -217,8 +216,6 @@ def update_safety(ctx) -> bool:
             next_state = TERRAIN_FOLLOWING          # survey and attention need the map
     env.symbol = symbol
     safe = MANEUVERS[next_state]
-    if next_state == TERRAIN_FOLLOWING and not env.mapper_available:
-        safe = WIDE_FOLLOWING
     for maneuver in (*MANEUVERS.values(), *OTHER_MANEUVERS):
         value = "safe" if maneuver == safe else "unsafe"
         if ctx.belief(maneuver) != value:
@@ -330,16 +327,6 @@ def follow_terrain(ctx):
     if env.percept is None:
         return False
     return (yield from _send(ctx, env, env.tf, "follow.terrain"))
-
-
-@actions.primitive("follow.terrain.wide", instructions=1500)
-def follow_terrain_wide(ctx):
-    """q0 without the mapper: the terrain-following law with z0 × WIDE_MARGIN_FACTOR (perceive
-    computed the command with the wide laws)."""
-    env: PilotEnvironment = ctx.env
-    if env.percept is None:
-        return False
-    return (yield from _send(ctx, env, env.tf, WIDE_FOLLOWING))
 
 
 @actions.primitive("investigate.terrain", instructions=1500)

@@ -167,8 +167,7 @@ def test_the_pilot_degrades_without_the_mapper_and_does_not_collide(spec):
     assert ("unavailable" in [v for _, v in changes])
     pilot = result.built.pilot
     assert pilot.degraded_s(result.summary["sim_time_s"]) > 0
-    wide = [e for e in events(result, "pilot") if e["maneuver"] == "follow.terrain.wide"]
-    assert wide
+    assert pilot.wide_laws.params.z0 == pytest.approx(1.5 * pilot.laws.params.z0)
     if spec.startswith("kill"):
         when = [t for t, v in changes if v == "unavailable"][0]
         assert 60.0 < when < 62.0                          # three 0.4 s samples after the kill
