@@ -14,8 +14,9 @@ Cooperative guidance, per state (Fig. 7, automaton.py):
   reference; → q3.
 - q1 survey / q2 attention: ask the mapper about the reference every sample; free → TF, not free →
   max(TF, LOS to the mapper's point). Input 2 updates the reference with the mapper's point.
-  In q1 a steerable forward beam is turned toward the reference's LOS target, and returns to its
-  nominal angle when the survey ends (free space reported, or the collision limit reached).
+  In q1 a steerable forward beam is turned over the reference obstacle (`survey_beam_deg`, z0/2
+  above it), and returns to its nominal angle when the survey ends (free space reported, or the
+  collision limit reached).
 - q3 collision avoidance: the reference is updated by the mapper; a forward obstacle whose LOS is
   steeper than the reference's becomes the reference; θref = max(TF, LOS to the reference);
   input 4 (passed over it) → q0.
@@ -265,7 +266,7 @@ class CooperativePilot(_PilotBase):
 
         self.state = FIG7.step(state, symbol)
         return PilotOutput(state, self.state, symbol, angle, self.speed_for(angle), law, target, asked,
-                           answer, self.reference, self._beam_command(percept))
+                           answer, self.reference, self._beam_command(percept, answer))
 
     def _max_with_los(self, percept: Percept, tf: float, point: tuple[float, float]
                       ) -> tuple[float, tuple[float, float]]:
@@ -281,15 +282,39 @@ class CooperativePilot(_PilotBase):
             return forward
         return self.reference
 
-    def _beam_command(self, percept: Percept) -> float | None:
-        """Test 7: in survey the forward beam looks at the reference's LOS target; otherwise nominal."""
+    def _beam_command(self, percept: Percept, answer: WindowSearchResult | None) -> float | None:
+        """Test 7: in survey the forward beam looks over the reference (`survey_beam_deg`)."""
         if not self.steerable:
             return None
         nominal = self.layout.nominal_deg[self.layout.forward]
         if self.state != SURVEY or self.reference is None:
             return nominal
-        tx, tz = los_target(*self.reference, self.params.z0)
-        # World angle from the downward vertical toward forward, less the pitch: a body angle.
-        world = math.degrees(math.atan2(tx - percept.x, tz - percept.z))
-        low, high = self.beam_limits_deg
-        return float(min(high, max(low, world - math.degrees(percept.theta))))
+        free = answer.free_above_m if answer is not None else 0.0
+        return survey_beam_deg(percept, self.reference, self.params.z0, self.beam_limits_deg, free)
+
+
+def survey_beam_deg(percept: Percept, reference: tuple[float, float], z0: float,
+                    limits_deg: tuple[float, float], free_above_m: float = 0.0,
+                    half_width_rad: float = math.radians(5.0)) -> float:
+    """The steered beam's body angle in survey (test 7): over the reference obstacle, at the lowest
+    height above it that the map does not yet know to be free.
+
+    §5: the survey helps the mapper "provide more information about a particular site of the
+    terrain", the steerable beam being "an action with the same purpose"; §7: the search for free
+    spaces "finishes as soon as enough free spaces are found". The mapper's question is the free
+    space *over* the highest obstacle, inside its window (Fig. 6), and the vehicle passes z0 over
+    it, so the beam looks on the reference's vertical at the frontier of the free space the mapper
+    last reported (`free_above_m`, the height of FREE cells directly above the obstacle), within
+    [h_min, z0]: h_min = r tan σφ + 0.1 m keeps the beam's lower edge over the obstacle's top at
+    the range r (no echo from the obstacle itself, so the sector marks the cells over it free).
+    Each ping extends the known free column upward until it reaches z0. Aiming at the LOS target z0
+    *above* the obstacle instead sends the beam past the window into the tank's far side.
+    Clamped to the motor's travel `limits_deg`.
+    """
+    x, z = reference
+    r = math.hypot(x - percept.x, z - percept.z)
+    floor = r * math.tan(half_width_rad) + 0.1
+    height = min(z0, max(floor, free_above_m if math.isfinite(free_above_m) else 0.0))
+    world = math.degrees(math.atan2(x - percept.x, (z - height) - percept.z))
+    low, high = limits_deg
+    return float(min(high, max(low, world - math.degrees(percept.theta))))

@@ -5,7 +5,9 @@
   overlap (plants/grid.py `scroll_to`);
 - `update.grid`: fold the newest sonar `data` into the map, every beam's sector marked by eq. 20's
   ideal radial sensor (or the log-odds option), at the *estimated* position and pitch;
-- `search.window`: the Fig. 6 window search from the pilot's `reference.coordinates`; believes
+- `search.window`: the Fig. 6 window search from the pilot's `reference.coordinates` (x, z) and,
+  when the pilot gives it as a third element, the height of free space it needs over the obstacle
+  (its margin z0: "enough free space"; otherwise up to the window's top); believes
   `highest.obstacle` (the whole `WindowSearchResult`) and `clearance` (free space over it or not).
 
 The grid lives in the agent's environment (`MapperEnvironment`), the mapper's own memory.
@@ -78,7 +80,11 @@ def search_window(ctx):
     origin = ctx.belief("reference.coordinates")
     if origin is None or not all(math.isfinite(v) for v in origin):
         return False
-    result = env.grid.window_search((float(origin[0]), float(origin[1])), size=env.window_cells)
+    needed = None
+    if len(origin) > 2 and math.isfinite(origin[2]) and origin[2] > 0:
+        needed = max(1, int(math.ceil(float(origin[2]) / env.grid.cell - 1e-9)))
+    result = env.grid.window_search((float(origin[0]), float(origin[1])), size=env.window_cells,
+                                    clearance_cells=needed)
     yield ctx.compute(instructions=4 * env.window_cells ** 2)
     ctx.believe("highest.obstacle", result)
     ctx.believe("clearance", bool(result.found and result.free_over))

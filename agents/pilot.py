@@ -38,8 +38,8 @@ from aop.runtime.bindings import Actions
 
 from .automaton import (ATTENTION, CLEAR, COLLISION_AVOIDANCE, FAR_OBSTACLE, FIG7, NEAR_OBSTACLE, NO_INPUT,
                         PASSED_REFERENCE, SURVEY, TERRAIN_FOLLOWING, Percepts, input_symbol)
-from .cooperative import Percept, TerrainFollowingPilot
-from .guidance import limit_pitch_step, los_target
+from .cooperative import Percept, TerrainFollowingPilot, survey_beam_deg
+from .guidance import limit_pitch_step
 
 actions = Actions("pilot")
 
@@ -102,7 +102,6 @@ class PilotEnvironment:
         return sum(b - a for a, b in self.degraded) + open_span
 
 
-
 @actions.primitive("perceive", instructions=2500)
 def perceive(ctx) -> bool:
     """Read `data`; compute the terrain-following command; decide whether to ask the mapper."""
@@ -129,7 +128,9 @@ def perceive(ctx) -> bool:
     if env.cooperative and not env.mapper_available and origin is None:
         origin = _probe_origin(env)
     if origin is not None:
-        ctx.believe("reference.coordinates", (float(origin[0]), float(origin[1])))
+        # The window's origin and the free height the pilot needs over the obstacle: its margin z0
+        # (it passes z0 over the highest obstacle), "enough free space" (§7, mapper.py).
+        ctx.believe("reference.coordinates", (float(origin[0]), float(origin[1]), float(laws.params.z0)))
     needed = "needed" if origin is not None else "unneeded"
     if ctx.belief("mapper.query") != needed:
         ctx.believe("mapper.query", needed)
@@ -300,15 +301,14 @@ def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
 
 
 def _beam_command(env: PilotEnvironment) -> float:
-    """Test 7: in survey the forward beam looks at the reference's LOS target; otherwise nominal."""
+    """Test 7: in survey the forward beam looks over the reference obstacle
+    (cooperative.survey_beam_deg); otherwise nominal."""
     laws, percept = env.laws, env.percept
     nominal = laws.layout.nominal_deg[laws.layout.forward]
     if env.state != SURVEY or env.reference is None:
         return nominal
-    tx, tz = los_target(*env.reference, laws.params.z0)
-    world = math.degrees(math.atan2(tx - percept.x, tz - percept.z))
-    low, high = env.beam_limits_deg
-    return float(min(high, max(low, world - math.degrees(percept.theta))))
+    free = env.answer.free_above_m if env.answer is not None else 0.0
+    return survey_beam_deg(percept, env.reference, laws.params.z0, env.beam_limits_deg, free)
 
 
 def _toward_reference(env: PilotEnvironment) -> tuple[float, Any]:

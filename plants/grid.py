@@ -90,8 +90,8 @@ class WindowSearchResult:
 
     `found`: any OCCUPIED cell in the window. `x`, `z`: the highest obstacle's cell centre (NaN when
     none). `row`, `col`: its cell (−1 when none). `free_over`: the cells directly above it in its
-    column, over the checked height, are all FREE. `free_above_m`: the height of FREE cells
-    directly above it, counted up to that checked height. `n_unknown`, `n_free`, `n_occupied`: the
+    column, over the checked height, are all FREE (False when none was found).
+    `free_above_m`: the height of those FREE cells directly above it, counted up to that height. `n_unknown`, `n_free`, `n_occupied`: the
     window's cell counts (cells outside the grid count as unknown).
     """
 
@@ -549,16 +549,23 @@ class OccupancyGrid:
     # ----------------------------------------------------------------------------- window search
 
     def window_search(self, origin_xz: tuple[float, float], size: int = 50, x_direction: int = 1,
-                      z_direction: int = -1, clearance_cells: int | None = None) -> WindowSearchResult:
+                      z_direction: int = -1, clearance_cells: int | None = None,
+                      connected: bool = True) -> WindowSearchResult:
         """Search a size × size-cell window for the highest obstacle and free space over it (Fig. 6).
 
         The window's corner cell is the cell holding `origin_xz` (the pilot's reference point); the
         window extends `size` cells from it in `x_direction` (+1 forward, −1 backward) and in
         `z_direction` (−1 up toward the surface, the default, as the pilot asks about a forward
-        obstacle; +1 down). The highest obstacle is the OCCUPIED cell of smallest z; ties go to the
-        one nearest the origin in x. Free space over it: the `clearance_cells` cells directly above
+        obstacle; +1 down). The obstacle searched is the one "near the received coordinates" (§4.3):
+        with `connected` (the default), the OCCUPIED cells of the window 8-connected to the OCCUPIED
+        cell nearest the origin — so an echo elsewhere in the window (another surface seen through
+        the window, e.g. the tank's far side behind the obstacle) is not taken for its top; without,
+        every OCCUPIED cell of the window. The highest obstacle is the cell of smallest z among
+        those; ties go to the one nearest the origin in x. Free space over it: the `clearance_cells` cells directly above
         it in its column (default: all cells up to the window's top row) are all FREE; an obstacle
-        in the top row, or a check that leaves the grid, has no free space over it.
+        in the top row, or a check that leaves the grid, has no free space over it. With
+        `connected`, an OCCUPIED cell nearest the origin farther than size/2 cells is not "near" it:
+        the window then reports nothing (`found` False, no free space), as an empty window does.
         """
         if size < 1 or x_direction not in (-1, 1) or z_direction not in (-1, 1):
             raise ValueError("size must be >= 1 and x_direction, z_direction must be +1 or -1")
@@ -578,8 +585,14 @@ class OccupancyGrid:
         occupied_rows = np.nonzero((window == OCCUPIED).any(axis=1))[0]
         if occupied_rows.size == 0:
             return WindowSearchResult(False, math.nan, math.nan, -1, -1, False, 0.0, **counts)
+        occupied = window == OCCUPIED
+        if connected:
+            occupied = _component_nearest(occupied, row_o - r_lo, col_o - c_lo, radius=size / 2)
+            occupied_rows = np.nonzero(occupied.any(axis=1))[0]
+        if occupied_rows.size == 0:   # nothing near the origin: no obstacle, no free space reported
+            return WindowSearchResult(False, math.nan, math.nan, -1, -1, False, 0.0, **counts)
         top = int(occupied_rows[0])  # smallest row = smallest z = highest
-        cols = np.nonzero(window[top] == OCCUPIED)[0] + c_lo
+        cols = np.nonzero(occupied[top])[0] + c_lo
         col = int(cols[np.argmin(np.abs(cols - col_o))])
         row = top + r_lo
         window_top = r_lo  # the window's shallowest row, whichever way it extends
@@ -607,3 +620,27 @@ class OccupancyGrid:
         not_free = np.nonzero(upward != FREE)[0]
         run = int(not_free[0]) if not_free.size else height
         return run == height, run
+
+
+def _component_nearest(mask: np.ndarray, row: int, col: int, radius: float) -> np.ndarray:
+    """The 8-connected component of `mask` holding its True cell nearest (row, col) (Euclidean in
+    cells; ties to the first in row-major order), if that cell lies within `radius` cells; else
+    nothing. `mask` must hold a True cell."""
+    cells = np.argwhere(mask)
+    d2 = (cells[:, 0] - row) ** 2 + (cells[:, 1] - col) ** 2
+    out = np.zeros_like(mask)
+    if d2.min() > radius * radius:
+        return out
+    seed = tuple(cells[np.argmin(d2)])
+    out[seed] = True
+    stack = [seed]
+    rows, cols = mask.shape
+    while stack:
+        r, c = stack.pop()
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < rows and 0 <= cc < cols and mask[rr, cc] and not out[rr, cc]:
+                    out[rr, cc] = True
+                    stack.append((rr, cc))
+    return out

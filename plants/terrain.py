@@ -4,8 +4,10 @@ Coordinates are the world's vertical plane: x forward (m), z depth positive down
 is the polyline through (x_i, depth_i), x strictly increasing, and continues flat beyond its two ends
 (`EXTENSION_M` on each side), so `bed_depth` and ray casting agree everywhere. Obstacles (walls,
 plates) are closed polygons; solid means below the bed or inside an obstacle. An optional `ceiling`
-is a horizontal reflector at a fixed depth (the sea surface, or the tank's far side), seen by the
-echo sounders but not solid and not part of clearance.
+is a horizontal reflector at a fixed depth, seen by the echo sounders. By default it is the sea
+surface: not solid and not part of clearance (a vehicle may surface). With `ceiling_solid` it is a
+wall (the tank's far side): solid above it, part of `distance`/`clearance`, and a point above it has
+a negative `altitude` (a penetration), so reaching it is a collision.
 
 The generators `smooth`, `steep` and `tank` build the terrains of the paper's simulations (Figs. 5
 and 8) and of its tank experiments (section 7); see docs/plants.md.
@@ -39,12 +41,15 @@ class Terrain:
 
     `profile_x`, `profile_depth`: the bed's vertices (m), x strictly increasing, all finite, at least
     two. `obstacles`: polygons, each an (N ≥ 3, 2) array of (x, z) vertices, closed implicitly.
-    `ceiling`: depth of a horizontal reflector above everything, or None. Raises ValueError on a
-    malformed argument (use `from_csv` for user files; it raises InputError).
+    `ceiling`: depth of a horizontal reflector above everything, or None. `ceiling_solid`: the
+    ceiling is a wall (the tank's far side), not the sea surface: everything above it is solid and
+    the clearance queries include it (needs a ceiling). Raises ValueError on a malformed argument
+    (use `from_csv` for user files; it raises InputError).
 
     Derived, read-only: `segments` (S, 2, 2) every reflecting segment (bed with its flat extensions,
     obstacle edges, ceiling), `owner` (S,) which part each segment belongs to (BED, CEILING or the
-    obstacle's index), `solid_segments` the bed and obstacle segments only.
+    obstacle's index), `solid_segments` the bed and obstacle segments only (the surfaces below
+    the water; a solid ceiling is handled on its own by `is_solid`, `altitude` and `distance`).
     """
 
     profile_x: np.ndarray
@@ -52,6 +57,7 @@ class Terrain:
     obstacles: tuple[np.ndarray, ...] = ()
     ceiling: float | None = None
     name: str = "terrain"
+    ceiling_solid: bool = False
     segments: np.ndarray = field(init=False, repr=False)
     owner: np.ndarray = field(init=False, repr=False)
     solid_segments: np.ndarray = field(init=False, repr=False)
@@ -71,6 +77,9 @@ class Terrain:
                 raise ValueError(f"obstacle {k} needs at least three finite vertices")
         if self.ceiling is not None and not math.isfinite(self.ceiling):
             raise ValueError("ceiling must be finite or None")
+        if self.ceiling_solid and self.ceiling is None:
+            raise ValueError("a solid ceiling needs a ceiling depth")
+        object.__setattr__(self, "ceiling_solid", bool(self.ceiling_solid))
         object.__setattr__(self, "profile_x", x)
         object.__setattr__(self, "profile_depth", depth)
         object.__setattr__(self, "obstacles", polygons)
@@ -122,10 +131,13 @@ class Terrain:
     def is_solid(self, x: np.ndarray | float, z: np.ndarray | float) -> np.ndarray:
         """True where the point (x, z) lies below the bed or inside an obstacle polygon.
 
-        Points exactly on the bed count as not solid; `x` and `z` broadcast together.
+        With `ceiling_solid`, points above the ceiling (z < ceiling) are solid too. Points exactly on
+        the bed or the ceiling count as not solid; `x` and `z` broadcast together.
         """
         x, z = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(z, dtype=float))
         solid = z > self.bed_depth(x)
+        if self.ceiling_solid:
+            solid = solid | (z < self.ceiling)
         if not self.obstacles:
             return solid
         flat_x, flat_z = x.reshape(-1), z.reshape(-1)
@@ -145,7 +157,9 @@ class Terrain:
         the bed, or the top of a wall or plate standing under the point; obstacles above the point
         do not count. For a point inside solid (below the bed or inside an obstacle): minus the
         distance straight up to the nearest surface, so a negative altitude is a penetration.
-        Without obstacles this is `bed_depth(x) − z`. `x` and `z` broadcast together.
+        Without obstacles this is `bed_depth(x) − z`. With `ceiling_solid`, a point above the
+        ceiling has altitude `z − ceiling` (< 0: how far it has gone through the wall); the ceiling
+        never limits the clearance *below* a point in water. `x` and `z` broadcast together.
         """
         x, z = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(z, dtype=float))
         solid = self.is_solid(x, z).reshape(-1)
@@ -157,16 +171,23 @@ class Terrain:
             down = np.where(crosses & (gap >= 0), gap, np.inf).min(axis=1)
             up = np.where(crosses & (gap <= 0), -gap, np.inf).min(axis=1)
             out[lo:hi] = np.where(solid[lo:hi], -up, down)
+        if self.ceiling_solid:
+            above = flat_z < self.ceiling
+            out[above] = flat_z[above] - self.ceiling
         return out.reshape(x.shape)
 
     def distance(self, x: np.ndarray | float, z: np.ndarray | float) -> np.ndarray:
         """Euclidean distance (m) from each point to the nearest bed or obstacle segment.
 
-        Unsigned (see `clearance` for the signed version); the ceiling is not included.
+        Unsigned (see `clearance` for the signed version); the ceiling is included only when it is
+        solid (`ceiling_solid`), as the distance |z − ceiling| to the horizontal wall.
         """
         x, z = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(z, dtype=float))
         points = np.stack((x.reshape(-1), z.reshape(-1)), axis=1)
-        return point_segment_distance(points, self.solid_segments).reshape(x.shape)
+        d = point_segment_distance(points, self.solid_segments).reshape(x.shape)
+        if self.ceiling_solid:
+            d = np.minimum(d, np.abs(z - self.ceiling))
+        return d
 
     def clearance(self, x: np.ndarray | float, z: np.ndarray | float) -> np.ndarray:
         """Signed distance (m) to the nearest solid surface: positive in water, negative in solid."""
@@ -299,7 +320,8 @@ def tank(rng: np.random.Generator | None = None, length: float = 30.0, floor_dep
     """The section-7 tank scenario, in the tank's frame: x west→east, z north→south (m).
 
     z = 0 is the tank's north side (the `ceiling`, what the upward sounder of configuration 1
-    sees); the scenario's "sea bed" lies on the south side at larger z. Along x: a flat floor at
+    sees): a wall the carriage cannot pass, so the ceiling is solid (`ceiling_solid`) and reaching
+    it is a collision. The scenario's "sea bed" lies on the south side at larger z. Along x: a flat floor at
     `floor_depth`, a low curved hill (a water-proof sheet), a curved valley down to `valley_depth`,
     then the highest hill: its west face a wood plate at `plate_slope_deg` covered with sinusoidal
     roughness (`roughness_amplitude`, `roughness_wavelength`, m), rising to `hill_top_depth`; its
@@ -330,7 +352,7 @@ def tank(rng: np.random.Generator | None = None, length: float = 30.0, floor_dep
     wall_base = float(np.interp(wall_x, x, depth)) + 0.2  # embedded a little in the bed
     wall = np.array([[wall_x, wall_base], [wall_x + 0.1, wall_base],
                      [wall_x + 0.1, wall_top_depth], [wall_x, wall_top_depth]])
-    return Terrain(x, depth, obstacles=(plate, wall), ceiling=0.0, name="tank")
+    return Terrain(x, depth, obstacles=(plate, wall), ceiling=0.0, name="tank", ceiling_solid=True)
 
 
 # --------------------------------------------------------------------------------------- helpers

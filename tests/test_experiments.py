@@ -183,15 +183,52 @@ def test_tank_test8_fixed_beams_13m_does_not_enter_the_valley():
     assert enters_valley("tank-test6")
 
 
-@pytest.mark.xfail(strict=True, reason="not reproduced: the steered beam sees the tank's far side "
-                   "above the hill and the survey climbs toward it (docs/experiments.md)")
+@pytest.mark.xfail(strict=True, reason="not reproduced: the map never reports z0 of free space over "
+                   "the hill's (ideal-sensor) top before the carriage climbs (docs/experiments.md)")
 def test_tank_test7_steerable_beam_enters_the_valley():
-    """Test 7 (Fig. 15): the steered forward beam finds free space and the carriage enters the valley."""
+    """Test 7 (Fig. 15): the steered forward beam finds free space and the carriage enters the
+    valley — which test 8, the same 13 m survey limit with fixed beams, does not (Fig. 16)."""
     assert enters_valley("tank-test7")
+    assert not enters_valley("tank-test8")
 
 
-def test_tank_test7_surveys_longest():
-    """Test 7: the active-perception survey (q1) lasts longer than any fixed-beam survey."""
-    q1 = {name: summary(name)["state_time_s"].get("q1", 0.0) for name in TANK}
-    assert max(q1, key=q1.get) == "tank-test7"
+@pytest.mark.xfail(strict=True, reason="not reproduced: the map never reports z0 of free space over "
+                   "the hill's (ideal-sensor) top before the carriage climbs (docs/experiments.md)")
+def test_tank_test7_survey_ends_when_enough_free_space_is_reported():
+    """§7: "the search for free spaces is activated and finishes as soon as enough free spaces are
+    found", and the beam "returns to the original direction after enough free space is reported by
+    the mapper": the first survey (q1) ends by input 2 on the mapper's report of free space (z0
+    over the reference), the beam is back at 90° within a few samples, and the survey is short —
+    shorter than test 8's, whose fixed beams never see over the hill."""
+    events = run_scenario(load("tank-test7"), keep_trace=True).trace.events
+    pilot = [e for e in events if e["kind"] == "pilot"]
+    first = next(i for i, e in enumerate(pilot) if e["state"] == "q1")
+    end = next(i for i in range(first, len(pilot)) if pilot[i]["state"] != "q1")
+    assert pilot[end]["symbol"] == 2 and pilot[end]["mapper_free"] is True
+    pings = [e["msg"]["content"][1] for e in events
+             if e["kind"] == "send" and e["msg"]["from"] == "plant"]
+    steered = [p["mount_deg"][1] for p in pings if pilot[first]["t"] <= p["time"] <= pilot[end]["t"] + 2.0]
+    assert max(steered) > 95.0                    # the beam did turn up over the obstacle
+    after = [p["mount_deg"][1] for p in pings if pilot[end]["t"] + 2.0 < p["time"] < pilot[end]["t"] + 4.0]
+    assert after and all(abs(a - 90.0) < 1.0 for a in after)
+    q1 = {name: summary(name)["state_time_s"].get("q1", 0.0) for name in ("tank-test7", "tank-test8")}
+    assert q1["tank-test7"] < q1["tank-test8"]
     assert math.isclose(sum(summary("tank-test7")["state_time_s"].values()), 150.0, abs_tol=0.5)
+
+
+def test_tank_test7_steered_beam_looks_over_the_obstacle_not_at_the_far_side():
+    """The survey's beam aims over the reference obstacle inside the mapper's window (Fig. 6), so
+    the tank's far side does not become the highest obstacle and the carriage does not climb to
+    it (before: the beam aimed z0 above the hill top, the reference jumped to the far side's echo
+    and the path ended at z = -3 m, through the wall)."""
+    s = summary("tank-test7")
+    assert not s["collided"] and s["min_clearance_m"] > 0.4 * 3.0
+    assert float(np.min(run("tank-test7").trajectory["z"])) > 3.0 - 1.0   # near the hill top - z0
+
+
+@pytest.mark.parametrize("name", TANK)
+def test_tank_runs_stay_inside_the_tank(name):
+    """The tank's far side (z = 0) is a wall (a solid ceiling): no run reaches or passes it."""
+    result = run(name)
+    assert not result.summary["collided"]
+    assert float(np.min(result.trajectory["z"])) > 0.5

@@ -170,7 +170,8 @@ def window_map() -> OccupancyGrid:
 
 def test_window_search_finds_the_highest_obstacle():
     grid = window_map()
-    result = grid.window_search((1.0, 15.5))  # 50 cells forward, 50 cells up from (1, 15.5)
+    # The whole window (connected=False): the post floats over the bed in this map.
+    result = grid.window_search((1.0, 15.5), connected=False)  # 50 cells forward, 50 up from (1, 15.5)
     assert result.found
     assert result.x == pytest.approx(3.05) and result.z == pytest.approx(12.15)
     assert not result.free_over  # nothing above the post has been scanned
@@ -183,15 +184,15 @@ def test_window_search_reports_free_space_over_the_obstacle():
     _, z = grid.center_of(rows, 0)
     above = z < 12.1
     grid.set_state(np.full(above.sum(), 3.05), z[above], FREE)
-    result = grid.window_search((1.0, 15.5))
+    result = grid.window_search((1.0, 15.5), connected=False)
     assert result.free_over
     # The window's top row is 49 rows above the origin's (z 10.65); the post top is at 12.15.
     assert result.free_above_m == pytest.approx(1.5)
     # A clearance check higher than the window: still FREE up to the grid's top.
-    assert grid.window_search((1.0, 15.5), clearance_cells=100).free_over
+    assert grid.window_search((1.0, 15.5), clearance_cells=100, connected=False).free_over
     # One unknown cell in the checked column breaks it.
     grid.set_state(3.05, 11.55, UNKNOWN)
-    result = grid.window_search((1.0, 15.5))
+    result = grid.window_search((1.0, 15.5), connected=False)
     assert not result.free_over and result.free_above_m == pytest.approx(0.5)
 
 
@@ -215,7 +216,7 @@ def test_window_search_on_an_empty_window_and_outside_obstacles():
     down = grid.window_search((2.6, 11.0), z_direction=1)
     assert down.found and down.z == pytest.approx(12.15)
     # A window partly off the grid treats the outside as unknown.
-    off = grid.window_search((-4.0, 15.5))
+    off = grid.window_search((-4.0, 15.5), connected=False)
     assert off.found and off.n_unknown > 0 and off.x == pytest.approx(0.05)
 
 
@@ -301,3 +302,28 @@ def test_simultaneous_echo_beats_pass_on_the_template_path():
     assert grid.state_at(5.05, 5.05) == OCCUPIED
     grid.update_beam((1.05, 5.05), math.pi / 2, math.radians(3.0), 7.0)
     assert grid.state_at(5.05, 5.05) == FREE
+
+
+def test_window_search_takes_the_obstacle_connected_to_the_nearest_echo():
+    """§4.3: "the obstacle at the highest altitude near the received coordinates": a post standing
+    on the bed is that obstacle; an echo elsewhere in the window (the tank's far side seen past it)
+    is not, unless the whole window is searched."""
+    grid = window_map()
+    grid.set_state(np.full(10, 3.05), 14.95 - np.arange(10) * 0.1, OCCUPIED)  # the post's foot
+    far = grid.window_search((1.0, 15.5))
+    assert far.found and far.x == pytest.approx(3.05) and far.z == pytest.approx(12.15)
+    grid.set_state(np.arange(45, 50) * 0.1 + 0.05, np.full(5, 11.05), OCCUPIED)  # a detached echo
+    assert grid.window_search((1.0, 15.5)).z == pytest.approx(12.15)
+    assert grid.window_search((1.0, 15.5), connected=False).z == pytest.approx(11.05)
+
+
+def test_window_search_ignores_an_echo_far_from_the_origin():
+    grid = OccupancyGrid(n=100, cell=0.1, origin=(0.0, 0.0))
+    grid.set_state(4.05, 1.05, OCCUPIED)        # 4.8 m from the origin: not "near" it
+    result = grid.window_search((1.0, 5.0), clearance_cells=30)
+    assert not result.found and math.isnan(result.x) and not result.free_over
+    assert result.n_occupied == 1
+    # The whole-window search still takes it.
+    assert grid.window_search((1.0, 5.0), connected=False).found
+    # Within size/2 cells it is near enough.
+    assert grid.window_search((2.5, 3.0), clearance_cells=30).found

@@ -222,3 +222,17 @@ def test_summary_of_a_collision():
     assert summary["collided"] is True and summary["collision_time_s"] == pytest.approx(10.0)
     assert summary["state_time_s"] == {}
     assert DEFAULT_MIN_SWING_RAD == pytest.approx(math.radians(1.0))
+
+
+def test_reaching_a_solid_ceiling_is_a_collision():
+    """The tank's far side: a carriage path that climbs through z = 0 collides there."""
+    from aop.plants.terrain import tank
+    terrain = tank()
+    t = np.linspace(0.0, 10.0, 11)
+    x = np.full(11, 5.0)
+    z = np.linspace(2.0, -3.0, 11)       # climbs 0.5 m a second, through the wall at t = 4 s
+    collided, when = collision(t, x, z, terrain.altitude, terrain.distance)
+    assert collided and when == pytest.approx(4.0)
+    collided, when = collision(t, x, z, terrain.altitude, terrain.distance, hull_radius_m=0.3)
+    assert collided and when == pytest.approx(3.4)
+    assert min_clearance(x, z, terrain.distance) == pytest.approx(0.0)

@@ -191,3 +191,20 @@ def test_constructor_rejects_malformed_profiles():
         Terrain(np.array([0.0]), np.array([1.0]))
     with pytest.raises(ValueError):
         Terrain(np.array([0.0, 1.0]), np.array([1.0, math.nan]))
+
+
+def test_tank_far_side_is_a_solid_wall_and_the_sea_surface_is_not():
+    """The tank's north side (its ceiling, z = 0) is a wall: solid above it, part of the distance,
+    a negative altitude past it. The simulations' sea surface stays open."""
+    terrain = tank()
+    assert terrain.ceiling_solid
+    assert terrain.distance(5.0, 0.4) == pytest.approx(0.4)
+    assert terrain.is_solid(5.0, -0.1) and not terrain.is_solid(5.0, 0.1)
+    assert terrain.altitude(5.0, -0.5) == pytest.approx(-0.5)
+    assert terrain.clearance(5.0, -0.5) < 0
+    assert terrain.altitude(5.0, 7.0) == pytest.approx(3.0)   # the bed below is unchanged
+    sea = smooth(np.random.default_rng(0))
+    assert not sea.ceiling_solid
+    assert not sea.is_solid(5.0, -1.0) and sea.distance(5.0, 0.4) > 10.0
+    with pytest.raises(ValueError):
+        Terrain(np.array([0.0, 1.0]), np.array([5.0, 5.0]), ceiling_solid=True)
