@@ -18,7 +18,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def run_files(tmp_path_factory):
-    """A short steep cooperative run's trace and summary (the pilot avoids the wall: q0 then q3)."""
+    """A short steep cooperative run's trace and summary (the pilot leaves q0 to survey a cliff)."""
     folder = tmp_path_factory.mktemp("run")
     trace, summary = folder / "steep.jsonl", folder / "steep.json"
     result = run_scenario(load("sim-steep-cooperative").with_overrides({"duration_s": 36.0}),
@@ -37,7 +37,8 @@ def test_run_data_follows_the_sample_events_and_the_true_trajectory(run_files):
     assert np.allclose(run.bed - run.z, run.altitude)
     assert run.is_vehicle and run.ranges.shape[1] == 4 and run.ranges.shape[0] == len(run.echo)
     assert run.mount_deg == (0.0, 30.0, 60.0, 90.0)
-    assert set(run.states) >= {"q0", "q3"}
+    assert list(run.states) == [s["state"] for s in samples]
+    assert {"q0"} < set(run.states) <= {"q0", "q1", "q2", "q3"}   # the state figure has something to show
 
 
 def test_cli_writes_every_kind_as_png(run_files, tmp_path):
