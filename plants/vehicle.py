@@ -352,7 +352,52 @@ class Vehicle:
 
     def step(self, dt: float, elevator: float) -> VehicleState:
         """Command the elevator (rad, nose-up positive), integrate `dt` seconds, return the new state."""
-        self.elevator = float(limit_elevator(self.params, self.elevator, elevator, dt))
-        self._state = step_states(self.params, self._state, self.elevator, dt)[0]
+        fast = _step_one(self.params, self._state, self.elevator, elevator, dt)
+        if fast is None:   # NaN, infinities or a bad dt: the array functions say what is wrong
+            self.elevator = float(limit_elevator(self.params, self.elevator, elevator, dt))
+            self._state = step_states(self.params, self._state, self.elevator, dt)[0]
+            self.time += dt
+            return self.state
+        self.elevator, row = fast
+        self._state = np.array(row)
         self.time += dt
-        return self.state
+        return VehicleState(*row)
+
+
+def _clip(value: float, low: float, high: float) -> float:
+    """np.clip of one float (not NaN), the same way round: `low` first, then `high`, keeping the
+    value on a tie (so signed zeros come out as numpy's)."""
+    value = low if value < low else value
+    return high if value > high else value
+
+
+def _step_one(params: VehicleParams, state: np.ndarray, current: float, command: float,
+              dt: float) -> tuple[float, list[float]] | None:
+    """`limit_elevator` then `step_states` for one vehicle, bit for bit the same numbers: the two
+    3 × 3 products stay numpy's (same BLAS call, same rounding); the rest is the same float
+    arithmetic in the same order on Python floats (math.cos/sin give numpy's values here — the
+    tests check it). Returns (elevator, state row), or None when an input is NaN or infinite or dt
+    is not positive (the caller then takes the array path)."""
+    command = float(command)
+    if not (dt > 0 and command == command and current == current):
+        return None
+    lim = params.elevator_limit
+    max_move = params.elevator_rate_limit * dt
+    command = _clip(command, -lim, lim)
+    elevator = _clip(current + _clip(command - current, -max_move, max_move), -lim, lim)
+    mats = _step_matrices(params, float(dt))
+    dyn0 = state[[W, Q, THETA]]
+    w_h, _, th_h = (dyn0 @ mats.phi_half.T + elevator * mats.gamma_half + mats.drift_half).tolist()
+    w1, q1, th1 = (dyn0 @ mats.phi.T + elevator * mats.gamma + mats.drift).tolist()
+    x0, z0, th0, w0 = state[X].item(), state[Z].item(), state[THETA].item(), state[W].item()
+    u = params.surge_speed
+    try:
+        c0, s0, ch, sh, c1, s1 = (math.cos(th0), math.sin(th0), math.cos(th_h), math.sin(th_h),
+                                  math.cos(th1), math.sin(th1))
+    except ValueError:      # an infinite angle
+        return None
+    row = [0.0] * 5
+    row[X] = x0 + dt / 6 * ((u * c0 + w0 * s0) + 4 * (u * ch + w_h * sh) + (u * c1 + w1 * s1))
+    row[Z] = z0 + dt / 6 * ((-u * s0 + w0 * c0) + 4 * (-u * sh + w_h * ch) + (-u * s1 + w1 * c1))
+    row[W], row[Q], row[THETA] = w1, q1, th1
+    return elevator, row

@@ -112,3 +112,35 @@ def test_kernel_events_are_recorded_with_virtual_time():
     comm = trace.of_kind("comm")[0]
     assert (comm["chan"], comm["src"], comm["dst"], comm["value"], comm["t"]) == ("c", "w", "r", 1, 0.5)
     assert [json.loads(line)["seq"] for line in trace.to_jsonl_bytes().splitlines()] == list(range(len(trace)))
+
+
+def test_encode_event_is_json_dumps_canonical_form():
+    from aop.runtime.trace import encode_event, to_jsonable
+    import enum as _enum
+
+    class Colour(_enum.Enum):
+        RED = 1
+
+    events = [{"t": 0.1, "seq": 3, "kind": "x", "a": [1.5, "s", (2, 3.25e-7)], "b": {"z": None, "é": True}},
+              to_jsonable({"v": float("nan"), "w": (float("inf"), -float("inf")), 3: np.float64(2.5),
+                           "e": Colour.RED, "arr": np.arange(3.0), "set": {2, 1}, "n": np.int64(4)})]
+    for event in events:
+        expected = (json.dumps(event, sort_keys=True, separators=(",", ":"), allow_nan=False,
+                               ensure_ascii=False) + "\n").encode("utf-8")
+        assert encode_event(event) == expected
+    assert events[1] == {"v": "nan", "w": ["inf", "-inf"], "3": 2.5, "e": "RED", "arr": [0.0, 1.0, 2.0],
+                         "set": [1, 2], "n": 4}
+
+
+def test_trace_kinds_filter_skips_kernel_events():
+    trace = Trace(kinds=frozenset({"note"}))
+    kernel = Kernel(trace=trace)
+
+    def proc():
+        yield delay(0.5)
+        trace.emit("note", x=1)
+
+    kernel.spawn(proc(), "p")
+    kernel.run()
+    assert [e["kind"] for e in trace] == ["note"] and trace.wants("note") and not trace.wants("timer")
+    assert kernel._ktrace is None

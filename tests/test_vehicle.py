@@ -131,3 +131,23 @@ def test_bad_parameters_raise_input_error():
 def test_vehicle_exposes_pitch_and_position():
     vehicle = Vehicle(state=VehicleState(x=1.0, z=4.0, theta=0.1))
     assert vehicle.pitch == 0.1 and vehicle.position == (1.0, 4.0)
+
+
+def test_vehicle_step_is_bit_for_bit_the_array_functions():
+    # Vehicle.step takes a one-vehicle fast path; its numbers must be those of
+    # limit_elevator + step_states exactly (saturation, signed zeros, several dt).
+    params = VehicleParams()
+    rng = np.random.default_rng(7)
+    for k in range(200):
+        start = VehicleState(*(rng.normal(size=5) * [100, 20, 0.5, 0.5, 0.2]))
+        vehicle = Vehicle(params, start, float(rng.normal() * 0.3))
+        elevator, state = vehicle.elevator, start.as_array()
+        dt = (0.1, 0.05, 0.01, 1.0)[k % 4]
+        for j in range(12):
+            command = float(rng.normal() * 0.5) if j % 3 else (0.0, -0.0, 1e9, -1e9)[j % 4]
+            out = vehicle.step(dt, command)
+            elevator = float(limit_elevator(params, elevator, command, dt))
+            state = step_states(params, state, elevator, dt)[0]
+            assert vehicle._state.tolist() == state.tolist()
+            assert math.copysign(1.0, vehicle.elevator) == math.copysign(1.0, elevator)
+            assert vehicle.elevator == elevator and out == VehicleState.from_array(state)

@@ -372,14 +372,32 @@ class MessageBus:
                 if port.on_arrival is not None:
                     port.on_arrival(msg)
 
+        # The guards are built once and updated in place (ctl, every incoming wire, one "ready"
+        # per receiver enabled while its queues hold a message, the reply timeout); rebuilt only if
+        # the connections changed. The kernel reads them only while this process waits in the ALT.
+        shape = None
         while True:
-            dests = list(outgoing.items())
-            guards = [Input(ctl)]
-            guards += [Input(ch) for ch in incoming]
-            guards += [Input(q[0], when=bool(q[2] or q[3])) for _, q in dests]
+            if shape != (len(incoming), len(outgoing)):
+                shape = (len(incoming), len(outgoing))
+                dests = list(outgoing.items())
+                ready_guards = [Input(q[0], when=False) for _, q in dests]
+                timeout_guard = Timeout(0.0, when=False)
+                guards = [Input(ctl)]
+                guards += [Input(ch) for ch in incoming]
+                guards += ready_guards
+                guards.append(timeout_guard)
+                command = alt(*guards)
+                pairs = [(g, q) for g, (_, q) in zip(ready_guards, dests)]
+            for g, q in pairs:
+                g.when = bool(q[2] or q[3])
             deadline = waiting[1] if waiting is not None else None
-            guards.append(Timeout(deadline if deadline is not None else 0.0, when=deadline is not None))
-            i, value = yield alt(*guards)
+            if deadline is not None:
+                timeout_guard.time = deadline
+                timeout_guard.when = True
+            else:
+                timeout_guard.time = 0.0
+                timeout_guard.when = False
+            i, value = yield command
             if i == 0:
                 request = value
                 if request[0] == "send":

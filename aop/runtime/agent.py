@@ -126,13 +126,14 @@ class RuntimeAgent:
         k = 0
         waited = False                     # the last command already waited until tick k's time
         idle_version = -1                  # mind version at the end of the last tick that did nothing
+        trace_kinds = getattr(kernel.trace, "kinds", None)   # a trace that leaves "tick" out: no event
         while True:
             if not waited:
                 yield after(start + k * period)
             self._ticks += 1
             interp.mind.tick = k
             trace = kernel.trace
-            if trace is not None:
+            if trace is not None and (trace_kinds is None or "tick" in trace_kinds):
                 trace.emit("tick", agent=self.name, tick=k)
             messages = None
             if (port.pending or self._futures) and not self._port_held:

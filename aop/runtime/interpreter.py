@@ -156,6 +156,7 @@ class Interpreter:
         self._expanding: set = set()
         self._refrains = 0
         self._trace = None
+        self._trace_expand = None          # the trace when it records "expand" events, else None
 
     @property
     def rng(self) -> Any:
@@ -177,6 +178,7 @@ class Interpreter:
     def start(self, trace: Any, now: float, extra_beliefs: dict | None = None) -> None:
         """Load the initial data bases (beliefs, standing commitments) at time `now`."""
         self._trace = trace
+        self._trace_expand = _wanting(trace, "expand")
         for fact, value, at in self.compiled.initial_beliefs:
             self.believe(fact, value, "initial", at)
         for fact, value in (extra_beliefs or {}).items():
@@ -467,8 +469,8 @@ class Interpreter:
             if env is None:
                 raise c.Unbound(f"macro {name} takes {len(macro.params)} argument(s): {show_value(action)}")
             self.instructions += self.costs.macro_expansion
-            if self._trace is not None:
-                self._trace.emit("expand", agent=self.name, macro=name, args=list(env.values()))
+            if self._trace_expand is not None:
+                self._trace_expand.emit("expand", agent=self.name, macro=name, args=list(env.values()))
             return (yield from macro.body.run(env, self))
         if type(action) is tuple and name in _COMBINATORS:
             alternatives = [a for a in action[1:]]
@@ -534,3 +536,12 @@ def _instantiate(term_fn: Any, env: dict, beliefs: Any) -> Any:
         return term_fn(env, beliefs)
     except c.Unbound as exc:
         return f"<{exc}>"
+
+
+def _wanting(trace: Any, kind: str) -> Any:
+    """`trace` if it records events of `kind` (a Trace whose `kinds` holds it, or any recorder
+    without a `kinds` filter), else None."""
+    if trace is None:
+        return None
+    kinds = getattr(trace, "kinds", None)
+    return trace if kinds is None or kind in kinds else None

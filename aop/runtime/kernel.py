@@ -119,6 +119,21 @@ def _channels_in(gen: Generator) -> tuple[Channel, ...]:
     return tuple(dict.fromkeys(found))
 
 
+KERNEL_TRACE_KINDS = frozenset({"start", "end", "comm", "timer", "link", "poison", "deadlock"})
+"""The event kinds the kernel itself records."""
+
+
+def _kernel_trace(trace: Any) -> Any:
+    """`trace` when it records at least one of the kernel's kinds (its `kinds` attribute: a set of
+    kinds, or None for all), else None: a trace that filters them out costs the loop nothing."""
+    if trace is None:
+        return None
+    kinds = getattr(trace, "kinds", None)
+    if kinds is None or not KERNEL_TRACE_KINDS.isdisjoint(kinds):
+        return trace
+    return None
+
+
 def _dead_resume(*_args: Any) -> None:
     """What resuming a killed process does: nothing (it blocks on no command)."""
     return None
@@ -234,6 +249,7 @@ class Kernel:
         self._channels = 0
         self._halt: _HaltRequest | None = None
         self._trace = trace
+        self._ktrace = _kernel_trace(trace)   # the trace if it keeps any kernel kind, else None
         self.current: Process | None = None
         self.started = False
         if trace is not None:
@@ -304,8 +320,8 @@ class Kernel:
         proc = Process(name or f"{gen.__name__}#{self._spawned}", gen, cpu, priority, daemon, self._spawned,
                        channels)
         self._live[proc] = None
-        if self._trace is not None:
-            self._trace.record(self.now, "start", {"proc": proc.name, "cpu": proc.processor})
+        if self._ktrace is not None:
+            self._ktrace.record(self.now, "start", {"proc": proc.name, "cpu": proc.processor})
         self._wake(proc, None)
         return proc
 
@@ -314,8 +330,8 @@ class Kernel:
         if ch._poisoned:
             return
         ch._poisoned = True
-        if self._trace is not None:
-            self._trace.record(self.now, "poison", {"chan": ch.name})
+        if self._ktrace is not None:
+            self._ktrace.record(self.now, "poison", {"chan": ch.name})
         r = ch._reader
         if r is not None:
             if r.alt is None:
@@ -406,7 +422,8 @@ class Kernel:
         ready, heap = self._ready, self._heap
         popleft, append, heappop, heappush = ready.popleft, ready.append, heapq.heappop, heapq.heappush
         seq = self._seq
-        rng, trace = self._rng, self._trace
+        self._ktrace = _kernel_trace(self._trace)
+        rng, trace = self._rng, self._ktrace
         wake, cpu_wake, cpu_release = self._wake, self._cpu_wake, self._cpu_release
         slow_command = self._slow_command
         self._halt = None
@@ -705,7 +722,7 @@ class Kernel:
                     value = ch._value
                     ch._writer = None
                     ch._value = None
-                    if self._trace is not None:
+                    if self._ktrace is not None:
                         self._trace_comm(ch, w, proc, value)
                     self._wake(w, None)
                     return proc.send((i, value))
@@ -773,8 +790,8 @@ class Kernel:
         self._live.pop(proc, None)
         if proc.cpu is not None and proc.cpu.running is proc:
             self._cpu_release(proc.cpu)
-        if self._trace is not None:
-            self._trace.record(self.now, "end", {"proc": proc.name, "state": state})
+        if self._ktrace is not None:
+            self._ktrace.record(self.now, "end", {"proc": proc.name, "state": state})
         for j in proc.joiners:
             j.join_wait[1] -= 1
             if j.join_wait[1] == 0:
@@ -814,8 +831,8 @@ class Kernel:
             return
         link = ch.route[k]
         start, end = link.book(self.now, nbytes)
-        if self._trace is not None:
-            self._trace.record(self.now, "link", {"chan": ch.name, "from": link.source, "to": link.target,
+        if self._ktrace is not None:
+            self._ktrace.record(self.now, "link", {"chan": ch.name, "from": link.source, "to": link.target,
                                                   "bytes": nbytes, "start": start, "end": end})
         transit[4] = k + 1
         self._push(end, _CALL, self._hop, transit)
@@ -825,7 +842,7 @@ class Kernel:
         r = ch._reader
         if r is not None and r.alt is None:
             ch._reader = None
-            if self._trace is not None:
+            if self._ktrace is not None:
                 self._trace_comm(ch, writer, r, value)
             self._wake(r, value)
             self._wake(writer, None)
@@ -896,7 +913,7 @@ class Kernel:
         heapq.heappush(self._heap, (t, next(self._seq), kind, target, value, token))
 
     def _trace_comm(self, ch: Channel, writer: Process, reader: Process, value: Any) -> None:
-        self._trace.record(self.now, "comm", {"chan": ch.name, "src": writer.name, "dst": reader.name,
+        self._ktrace.record(self.now, "comm", {"chan": ch.name, "src": writer.name, "dst": reader.name,
                                               "value": value})
 
     def _deadlock_report(self) -> Deadlock:

@@ -26,6 +26,25 @@ import numpy as np
 
 def to_jsonable(value: Any) -> Any:
     """A JSON-ready copy of `value` (see the module docstring for the conversion rules)."""
+    cls = value.__class__
+    if cls is str or cls is bool or cls is int or value is None:
+        return value
+    if cls is float:
+        if value - value == 0.0:        # finite (inf - inf and nan - nan are nan)
+            return value
+        return "nan" if value != value else ("inf" if value > 0 else "-inf")
+    if cls is tuple or cls is list:
+        return [v if (c := v.__class__) is str or (c is float and v - v == 0.0) else to_jsonable(v)
+                for v in value]
+    if cls is dict:
+        return {k if k.__class__ is str else str(k):
+                v if (c := v.__class__) is str or (c is float and v - v == 0.0) else to_jsonable(v)
+                for k, v in value.items()}
+    return _to_jsonable_other(value)
+
+
+def _to_jsonable_other(value: Any) -> Any:
+    """`to_jsonable` for everything but the exact built-in scalars, tuples and lists."""
     if value is None or isinstance(value, (bool, str)):
         return value
     if isinstance(value, int):
@@ -54,10 +73,24 @@ def to_jsonable(value: Any) -> Any:
     return f"<{type(value).__name__}>"
 
 
+# The canonical encoder, built once: what json.dumps(event, sort_keys=True, separators=(",", ":"),
+# allow_nan=False, ensure_ascii=False) runs on every call (the C encoder when there is one), without
+# building a JSONEncoder and its encoder function per event. Same bytes.
+_ENCODER = json.JSONEncoder(sort_keys=True, separators=(",", ":"), allow_nan=False, ensure_ascii=False)
+_c_make_encoder = getattr(json.encoder, "c_make_encoder", None)
+if _c_make_encoder is not None:
+    _c_encode = _c_make_encoder({}, _ENCODER.default, json.encoder.encode_basestring, None, ":", ",",
+                                True, False, False)
+
+    def _encode(event: dict) -> str:
+        return "".join(_c_encode(event, 0))
+else:  # pragma: no cover - CPython always has the C encoder
+    _encode = _ENCODER.encode
+
+
 def encode_event(event: dict) -> bytes:
     """One event as one canonical JSON line (with the trailing newline), as UTF-8 bytes."""
-    return (json.dumps(event, sort_keys=True, separators=(",", ":"), allow_nan=False,
-                       ensure_ascii=False) + "\n").encode("utf-8")
+    return (_encode(event) + "\n").encode("utf-8")
 
 
 class Trace:
@@ -65,10 +98,13 @@ class Trace:
 
     `keep=False` with a `stream` records nothing in memory (long runs); `sha256()` still covers every
     event because the hash is updated line by line. The clock is bound by the kernel that uses this
-    trace (`Kernel(trace=...)`); before that, events are stamped t=0.0.
+    trace (`Kernel(trace=...)`); before that, events are stamped t=0.0. `kinds` (a set of kinds, None
+    for all) keeps only those kinds; the kernel and the interpreter then skip building the others.
     """
 
-    def __init__(self, stream: IO[bytes] | None = None, keep: bool = True):
+    def __init__(self, stream: IO[bytes] | None = None, keep: bool = True,
+                 kinds: frozenset[str] | None = None):
+        self.kinds: frozenset[str] | None = kinds
         self.events: list[dict] = []
         self._keep = keep
         self._stream = stream
@@ -76,13 +112,20 @@ class Trace:
         self._seq = 0
         self.clock: Callable[[], float] = lambda: 0.0
 
+    def wants(self, kind: str) -> bool:
+        """Whether an event of `kind` would be recorded (`kinds` is None or holds it)."""
+        return self.kinds is None or kind in self.kinds
+
     def emit(self, kind: str, **fields: Any) -> dict:
         """Record an event of `kind` at the bound clock's time; fields are converted by `to_jsonable`."""
         return self.record(self.clock(), kind, fields)
 
     def record(self, t: float, kind: str, fields: dict) -> dict:
-        """Record an event at an explicit virtual time `t` (the kernel's fast entry point)."""
-        event = {k: to_jsonable(v) for k, v in fields.items()}
+        """Record an event at an explicit virtual time `t` (the kernel's fast entry point); None
+        when `kinds` leaves its kind out."""
+        if self.kinds is not None and kind not in self.kinds:
+            return None
+        event = {k: v if v.__class__ is str else to_jsonable(v) for k, v in fields.items()}
         event["t"] = to_jsonable(float(t))
         event["seq"] = self._seq
         event["kind"] = kind
