@@ -88,38 +88,6 @@ def _van_loan(a: np.ndarray, g: np.ndarray, qc: np.ndarray, dt: float) -> np.nda
 _W, _Q, _THETA, _Z = (LINEAR_STATE_FIELDS.index(name) for name in ("w", "q", "theta", "z"))
 
 
-
-def _kf_predict(kf: KalmanFilter, u: np.ndarray) -> None:
-    """`kf.predict(u=u)`: the same products in the same order (so the same numbers), without the
-    call's argument handling. Sets x, P and the prior copies as filterpy does."""
-    f = kf.F
-    kf.x = np.dot(f, kf.x) + np.dot(kf.B, u)
-    kf.P = kf._alpha_sq * np.dot(np.dot(f, kf.P), f.T) + kf.Q
-    kf.x_prior = kf.x.copy()
-    kf.P_prior = kf.P.copy()
-
-
-def _kf_update(kf: KalmanFilter, z: np.ndarray) -> None:
-    """`kf.update(z)` for a 1-D state and a 1-D reading of dim_z floats: filterpy's products in its
-    order (the same numbers) without reshape_z's checks and the deepcopy of z. Sets x, P, y, S, SI,
-    K, z and the posterior copies as filterpy does."""
-    if z.shape != (kf.dim_z,) or kf.x.ndim != 1:
-        kf.update(z)
-        return
-    kf._log_likelihood = kf._likelihood = kf._mahalanobis = None
-    h, r = kf.H, kf.R
-    kf.y = z - np.dot(h, kf.x)
-    pht = np.dot(kf.P, h.T)
-    kf.S = np.dot(h, pht) + r
-    kf.SI = kf.inv(kf.S)
-    kf.K = np.dot(pht, kf.SI)
-    kf.x = kf.x + np.dot(kf.K, kf.y)
-    i_kh = kf._I - np.dot(kf.K, h)
-    kf.P = np.dot(np.dot(i_kh, kf.P), i_kh.T) + np.dot(np.dot(kf.K, r), kf.K.T)
-    kf.z = z.copy()
-    kf.x_post = kf.x.copy()
-    kf.P_post = kf.P.copy()
-
 class VehicleNavigator:
     """A KalmanFilter over (w, q, θ, z) with the elevator as control, plus dead-reckoned x.
 
@@ -158,7 +126,7 @@ class VehicleNavigator:
     def predict(self, elevator: float) -> None:
         """Advance one period with the elevator (rad) held; dead-reckon x over the period."""
         vx_before = self._forward_speed()
-        _kf_predict(self.filter, np.array([float(elevator)]))
+        self.filter.predict(u=np.array([float(elevator)]))
         self.filter.x = self.filter.x + self._drift
         # Trapezoidal dead reckoning between the estimates at both ends of the period.
         self._x_position += self.dt * (vx_before + self._forward_speed()) / 2
@@ -169,7 +137,7 @@ class VehicleNavigator:
 
     def update(self, measurement: np.ndarray) -> None:
         """Correct with one reading [z, θ, q] (as NoisySensors produces)."""
-        _kf_update(self.filter, np.asarray(measurement, dtype=float))
+        self.filter.update(np.asarray(measurement, dtype=float))
 
     @property
     def covariance(self) -> np.ndarray:
@@ -223,11 +191,11 @@ class CarriageNavigator:
 
     def predict(self, vz_reference: float) -> None:
         """Advance one period with the transversal speed reference (m/s) held."""
-        _kf_predict(self.filter, np.array([float(vz_reference)]))
+        self.filter.predict(u=np.array([float(vz_reference)]))
 
     def update(self, measurement: np.ndarray) -> None:
         """Correct with one encoder reading [x, vx, z, vz] (as WheelEncoders produces)."""
-        _kf_update(self.filter, np.asarray(measurement, dtype=float))
+        self.filter.update(np.asarray(measurement, dtype=float))
 
     @property
     def covariance(self) -> np.ndarray:

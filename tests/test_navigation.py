@@ -75,20 +75,3 @@ def test_carriage_filter_error_is_below_encoder_noise():
     assert np.all(np.diag(nav.covariance) < np.diag(p0))
     assert nav.estimate.theta == 0.0
 
-
-def test_filter_steps_are_filterpys_numbers():
-    # The navigators run filterpy's predict/update arithmetic inline: the same numbers, bit for bit.
-    rng = np.random.default_rng(3)
-    for make, dim_z in ((lambda: VehicleNavigator(VehicleParams(), 0.1), 3),
-                        (lambda: CarriageNavigator(CarriageParams(), 0.1), 4)):
-        ours, theirs = make(), make()
-        for _ in range(200):
-            u, z = float(rng.normal() * 0.2), rng.normal(size=dim_z)
-            ours.predict(u)
-            theirs.filter.predict(u=np.array([u]))
-            if isinstance(theirs, VehicleNavigator):
-                theirs.filter.x = theirs.filter.x + theirs._drift
-            ours.update(z)
-            theirs.filter.update(z)
-            for name in ("x", "P", "y", "S", "K", "z", "x_post", "P_post", "x_prior", "P_prior"):
-                assert np.array_equal(getattr(ours.filter, name), getattr(theirs.filter, name)), name
