@@ -14,6 +14,7 @@ from aop.viz.plots import (KINDS, PlotInputError, expand_kinds, load_run, run_fr
                            write_figures)
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+SAMPLE = '{"kind": "sample", "t": 0, "x": 0, "z": 1, "pitch_deg": 1, "altitude": 1, "command": 0}\n'
 
 
 @pytest.fixture(scope="module")
@@ -72,14 +73,29 @@ def test_trajectory_axes_show_depth_downwards(run_files):
     ("this is not json\n", "not a trace (a JSON Lines file of events)"),
     ('{"no": "kind"}\n', "not a trace event"),
     ('{"t": 0.0, "seq": 0, "kind": "send", "msg": {}}\n', "no sample events"),
+    ('{"kind": "sample", "x": 0, "z": 1}\n', "no numeric 't'"),
+    ('{"kind": "sample", "t": "soon", "x": 0, "z": 1}\n', "no numeric 't'"),
+    (SAMPLE + '{"kind": "send", "msg": {"to": "sonar", "content": ["ping", {"ranges": 5}]}}\n',
+     "'ranges' is not a list"),
+    (SAMPLE + '{"kind": "send", "msg": {"to": "sonar", "content": ["ping", {"ranges": [1], "echo": 1}]}}\n',
+     "'echo' is not a list"),
+    (SAMPLE + '{"kind": "send", "msg": {"to": "sonar", "content": ["ping", {"ranges": [1], "echo": []}]}}\n',
+     "differ in length"),
+    (SAMPLE + '{"kind": "send", "msg": {"to": "sonar", "content": ["ping", {"ranges": [1], "mount_deg": 0}]}}\n',
+     "'mount_deg' is not a list"),
+    (SAMPLE + '{"kind": "send", "msg": "hello"}\n{"kind": "send"}\n', None),  # not pings: plotted
 ])
 def test_bad_trace_is_an_error_with_exit_2_and_no_png(tmp_path, capsys, content, message):
     trace = tmp_path / "in.jsonl"
     if content is not None:
         trace.write_text(content)
     out = tmp_path / "out"
-    assert main(["plot", str(trace), "--out", str(out)]) == 2
+    status = main(["plot", str(trace), "--out", str(out)])
     err = capsys.readouterr().err
+    if message is None:
+        assert status == 0 and err == "" and len(list(out.iterdir())) == len(KINDS)
+        return
+    assert status == 2
     assert err.startswith("error: ") and message in err and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())
 

@@ -86,8 +86,24 @@ def _number(value: Any) -> float:
     return math.nan
 
 
+def _ping(content: Any) -> dict | None:
+    """The reading of a sonar ping INFORM (`["ping", {...}]`), or None when `content` is not one."""
+    if isinstance(content, list) and len(content) == 2 and content[0] == "ping" \
+            and isinstance(content[1], dict):
+        return content[1]
+    return None
+
+
+def _numbers(ping: dict, key: str, source: str, default: Sequence[Any]) -> list[Any]:
+    values = ping.get(key, default)
+    if not isinstance(values, list):
+        raise PlotInputError(f"{source}: a ping's {key!r} is not a list (is it the trace of a scenario run?)")
+    return values
+
+
 def run_from_events(events: Iterable[dict], source: str = "<events>") -> RunData:
-    """The RunData of trace events; PlotInputError when there is no `sample` event."""
+    """The RunData of trace events; PlotInputError when there is no `sample` event, a sample has no
+    numeric t, x or z, or a ping is malformed."""
     samples: list[dict] = []
     pings: list[tuple[float, dict]] = []
     collisions = []
@@ -96,11 +112,10 @@ def run_from_events(events: Iterable[dict], source: str = "<events>") -> RunData
         if kind == "sample":
             samples.append(event)
         elif kind == "send":
-            msg = event.get("msg") or {}
-            content = msg.get("content")
-            if msg.get("to") == "sonar" and isinstance(content, list) and len(content) == 2 \
-                    and content[0] == "ping" and isinstance(content[1], dict):
-                pings.append((_number(event.get("t")), content[1]))
+            msg = event.get("msg")
+            ping = _ping(msg.get("content")) if isinstance(msg, dict) and msg.get("to") == "sonar" else None
+            if ping is not None:
+                pings.append((_number(event.get("t")), ping))
         elif kind == "collision":
             collisions.append((_number(event.get("t")), _number(event.get("x")), _number(event.get("z"))))
     if not samples:
@@ -111,12 +126,20 @@ def run_from_events(events: Iterable[dict], source: str = "<events>") -> RunData
 
     run = RunData(source, column("t"), column("x"), column("z"), column("pitch_deg"), column("altitude"),
                   column("command"), [str(s.get("state") or "") for s in samples], collisions=collisions)
-    widths = {len(p.get("ranges", [])) for _, p in pings}
-    if pings and len(widths) == 1 and widths != {0}:
-        run.ping_t = np.array([p.get("time", t) for t, p in pings], dtype=float)
-        run.ranges = np.array([[_number(v) for v in p["ranges"]] for _, p in pings])
-        run.echo = np.array([[bool(v) for v in p.get("echo", [True] * len(p["ranges"]))] for _, p in pings])
-        run.mount_deg = tuple(_number(v) for v in pings[0][1].get("mount_deg", ()))
+    for name in ("t", "x", "z"):
+        if np.isnan(getattr(run, name)).any():
+            raise PlotInputError(f"{source}: a sample event has no numeric {name!r} "
+                                 f"(is it the trace of a scenario run?)")
+    readings = [(t, _numbers(p, "ranges", source, []), p) for t, p in pings]
+    widths = {len(ranges) for _, ranges, _ in readings}
+    if readings and len(widths) == 1 and widths != {0}:
+        run.ping_t = np.array([_number(p.get("time", t)) for t, _, p in readings])
+        run.ranges = np.array([[_number(v) for v in ranges] for _, ranges, _ in readings])
+        echoes = [_numbers(p, "echo", source, [True] * len(ranges)) for _, ranges, p in readings]
+        if any(len(e) != len(r) for e, (_, r, _) in zip(echoes, readings)):
+            raise PlotInputError(f"{source}: a ping's 'echo' and 'ranges' differ in length")
+        run.echo = np.array([[bool(v) for v in e] for e in echoes], dtype=bool)
+        run.mount_deg = tuple(_number(v) for v in _numbers(readings[0][2], "mount_deg", source, []))
     return run
 
 
