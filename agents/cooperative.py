@@ -33,7 +33,7 @@ import numpy as np
 
 from aop.plants.grid import WindowSearchResult
 
-from .automaton import (ATTENTION, COLLISION_AVOIDANCE, FIG7, NO_INPUT, SURVEY, TERRAIN_FOLLOWING,
+from .automaton import (ATTENTION, FIG7, NO_INPUT, SURVEY, TERRAIN_FOLLOWING,
                         FAR_OBSTACLE, NEAR_OBSTACLE, CLEAR, PASSED_REFERENCE, Percepts, input_symbol)
 from .guidance import (Fan, GuidanceParams, LawOutput, angle_of_attack, carriage_speed, first_version,
                        los_pitch, los_target, pitch_command, pursuit)
