@@ -30,6 +30,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from aop.runtime import StopReason, Trace
+from aop.runtime.deadlock import find_partial_deadlock
 from aop.scenario import metrics
 from aop.scenario.build import BuiltSystem, build
 from aop.scenario.schema import Scenario
@@ -56,8 +57,10 @@ class RunFailure(RuntimeError):
 
 
 class SimulationDeadlock(RunFailure):
-    """Nothing could run and no timer was pending: `report` lists each blocked process, what it
-    waits on and the wait-for cycle (aop.runtime's Deadlock); `deadlock` is that report object."""
+    """Nothing could run and no timer was pending, or (checked between progress slices) some
+    processes are blocked for ever on each other while the world clock goes on: `report` lists each
+    blocked process, what it waits on and the wait-for cycle; `deadlock` is that report object (a
+    Deadlock; aop.runtime.deadlock's PartialDeadlock for the second case)."""
 
     def __init__(self, report: str, deadlock: Any = None):
         super().__init__(report)
@@ -174,7 +177,8 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
 
 
 def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
-    """Run the kernel in slices of PROGRESS_INTERVAL_S simulated seconds up to the duration."""
+    """Run the kernel in slices of PROGRESS_INTERVAL_S simulated seconds up to the duration; after
+    each slice look for a partial deadlock (aop.runtime.deadlock) and raise SimulationDeadlock."""
     duration = built.scenario.duration_s
     kernel = built.kernel
     t = 0.0
@@ -185,6 +189,11 @@ def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
             break
         if result.reason is StopReason.DEADLOCK:
             raise SimulationDeadlock(f"the simulation deadlocked: {result.message}", result.deadlock)
+        # the world clock always has a timer pending, so the kernel never sees processes blocked on
+        # each other for ever: look for them between slices (read only, once per simulated second)
+        partial = find_partial_deadlock(kernel)
+        if partial is not None:
+            raise SimulationDeadlock(f"the simulation deadlocked: {partial}", partial)
         if progress is not None:
             progress(kernel.now, duration, time.perf_counter() - wall_start)
     if progress is not None:
