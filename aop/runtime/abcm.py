@@ -169,6 +169,7 @@ class AgentPort:
         self.arrivals = 0          # messages ever put in the inbox
         self.on_arrival: Callable[[Message], None] | None = None   # called as each one lands there
         self.started = False       # whether the mail box process runs (it starts when first needed)
+        self._expected: set[str] = set()   # ids of sent now/future messages whose replies are held
 
     def _start(self) -> None:
         """Start the mail box process if it has not started yet (before the first request to it)."""
@@ -196,7 +197,20 @@ class AgentPort:
         if self.kernel.trace is not None:
             self.kernel.trace.emit("send", msg=msg)
         self._start()
-        yield self._ctl.write(("send", msg))
+        if msg.receiver == self.name:
+            yield self._ctl.write(("send", msg))
+            return
+        # To another agent: straight into the mail box's outgoing queue for that receiver, or to
+        # its courier when that one is idle (the queues are the mail box's, on this transputer).
+        if msg.mode is not Mode.PAST:
+            self._expected.add(msg.msg_id)
+        idle, give, express_out, ordinary_out, receiver = self.bus._outgoing[self.name][msg.receiver]
+        receiver._start()          # the receiver's mail box will be needed
+        if idle[0]:
+            idle[0] = False
+            yield give.write(msg)
+        else:
+            (express_out if msg.express else ordinary_out).append(msg)
 
     def send(self, receiver: str, performative: Performative, content: Any, *,
              express: bool = False) -> Generator[Any, Any, Message]:
@@ -340,12 +354,14 @@ class MessageBus:
             wire = self.kernel.channel(f"{sender}->{receiver}", src=src, dst=dst)
         except RuntimeModelError:
             return
-        ready = self.kernel.channel(f"{sender}->{receiver}.ready")
         give = self.kernel.channel(f"{sender}->{receiver}.give")
+        idle = [False]            # the courier waits reading `give` (its queues are empty)
+        express_out, ordinary_out = deque(), deque()
         self._incoming[receiver].append(wire)
-        self._outgoing[sender][receiver] = (ready, give, deque(), deque(), self.ports[receiver])
-        self.kernel.spawn(_courier(ready, give, wire, self._taps), name=f"{sender}->{receiver}.courier",
-                          processor=src, priority=HIGH, daemon=True, channels=(ready, give, wire))
+        self._outgoing[sender][receiver] = (idle, give, express_out, ordinary_out, self.ports[receiver])
+        self.kernel.spawn(_courier(idle, give, wire, express_out, ordinary_out, self._taps),
+                          name=f"{sender}->{receiver}.courier", processor=src, priority=HIGH,
+                          daemon=True, channels=(give, wire))
 
     def _mailbox(self, port: AgentPort) -> Generator:
         """The mail box of Fig. 2: buffer incoming messages, queue outgoing ones, answer the control module."""
@@ -355,7 +371,7 @@ class MessageBus:
         outgoing = self._outgoing[port.name]
         express_in: deque[Message] = deque()
         ordinary_in: deque[Message] = deque()
-        expected: set[str] = set()            # ids of now/future messages whose replies are held
+        expected = port._expected             # ids of now/future messages whose replies are held
         replies: dict[str, Message] = {}
         waiting: tuple[str, float | None, bool] | None = None   # (id, deadline, drop on timeout)
 
@@ -372,24 +388,20 @@ class MessageBus:
                 if port.on_arrival is not None:
                     port.on_arrival(msg)
 
-        # The guards are built once and updated in place (ctl, every incoming wire, one "ready"
-        # per receiver enabled while its queues hold a message, the reply timeout); rebuilt only if
-        # the connections changed. The kernel reads them only while this process waits in the ALT.
+        # The guards are built once and updated in place (ctl, every incoming wire, the reply
+        # timeout); rebuilt only if the connections changed. The kernel reads them only while this
+        # process waits in the ALT. Outgoing messages to other agents do not pass through here:
+        # AgentPort._post puts them in this mail box's queue for the receiver (or hands them to its
+        # idle courier); the courier empties that queue, express first, before it waits again.
         shape = None
         while True:
-            if shape != (len(incoming), len(outgoing)):
-                shape = (len(incoming), len(outgoing))
-                dests = list(outgoing.items())
-                ready_guards = [Input(q[0], when=False) for _, q in dests]
+            if shape != len(incoming):
+                shape = len(incoming)
                 timeout_guard = Timeout(0.0, when=False)
                 guards = [Input(ctl)]
                 guards += [Input(ch) for ch in incoming]
-                guards += ready_guards
                 guards.append(timeout_guard)
                 command = alt(*guards)
-                pairs = [(g, q) for g, (_, q) in zip(ready_guards, dests)]
-            for g, q in pairs:
-                g.when = bool(q[2] or q[3])
             deadline = waiting[1] if waiting is not None else None
             if deadline is not None:
                 timeout_guard.time = deadline
@@ -409,7 +421,12 @@ class MessageBus:
                     else:
                         queues = outgoing[msg.receiver]
                         queues[4]._start()          # the receiver's mail box will be needed
-                        (queues[2] if msg.express else queues[3]).append(msg)
+                        idle = queues[0]
+                        if idle[0]:
+                            idle[0] = False
+                            yield queues[1].write(msg)
+                        else:
+                            (queues[2] if msg.express else queues[3]).append(msg)
                 elif request[0] == "take":
                     batch = list(express_in) + list(ordinary_in)
                     express_in.clear()
@@ -422,9 +439,6 @@ class MessageBus:
                     waiting = (request[1], request[2], request[3])
             elif i <= len(incoming):
                 deliver(value)
-            elif i < len(guards) - 1:
-                _, (_, give, express_out, ordinary_out, *_) = dests[i - 1 - len(incoming)]
-                yield give.write(express_out.popleft() if express_out else ordinary_out.popleft())
             if waiting is not None:
                 msg_id, deadline, drop = waiting
                 if msg_id in replies:
@@ -437,12 +451,20 @@ class MessageBus:
                     yield resp.write(TIMEOUT)
 
 
-def _courier(ready: Any, give: Any, wire: Any, taps: dict | None = None) -> Generator:
-    """Ask the mail box for the next message to one receiver and write it on the wire (blocking).
+def _courier(idle: list, give: Any, wire: Any, express_out: deque, ordinary_out: deque,
+             taps: dict | None = None) -> Generator:
+    """Write one receiver's messages on the wire (blocking), express first: take the next from the
+    queues the mail box fills while this courier is busy (they share the sender's transputer), or,
+    with both empty, mark itself idle and wait for the mail box to hand one over on `give`.
     With a tap on the pair (`MessageBus.tap`, fault injection) the message may be lost or held."""
     while True:
-        yield ready.write(None)
-        msg = yield give.read()
+        if express_out:
+            msg = express_out.popleft()
+        elif ordinary_out:
+            msg = ordinary_out.popleft()
+        else:
+            idle[0] = True
+            msg = yield give.read()
         if taps:
             due = _tapped(taps, msg)
             if due is None:
