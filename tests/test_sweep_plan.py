@@ -10,6 +10,7 @@ import pytest
 
 from aop.scenario import bundled_dir, load, parse_scenario
 from aop.sweep import RunSpec, SweepError, parse_seed_range, parse_setting, plan
+from aop.sweep.plan import MAX_RUNS
 
 
 # --------------------------------------------------------------------------------------- parsing
@@ -122,3 +123,14 @@ def test_bad_seeds_are_refused():
         plan("tank-test4", seeds=[0, -1])
     with pytest.raises(SweepError, match="no seeds given"):
         plan("tank-test4", seeds=[])
+
+
+def test_a_sweep_too_large_to_plan_is_refused_before_it_is_built():
+    with pytest.raises(SweepError, match=f"holds 100000000 seeds; a sweep runs at most {MAX_RUNS}"):
+        parse_seed_range("1-100000000")
+    assert len(parse_seed_range(f"1-{MAX_RUNS}")) == MAX_RUNS
+    with pytest.raises(SweepError, match=f"has {MAX_RUNS + 1000} runs"):
+        plan("tank-test4", seeds=range(MAX_RUNS // 100 + 10), settings={"guidance.z0_m": list(range(1, 101))})
+    many = {f"k{i}": [1, 2, 3, 4, 5, 6, 7, 8, 9, 10] for i in range(6)}
+    with pytest.raises(SweepError, match="more than 100000 combinations"):
+        plan("tank-test4", seeds=[0], settings=many)

@@ -31,6 +31,10 @@ RESERVED_SETTINGS = {
 }
 """Keys a setting may not name, and why: the sweep's own axes."""
 
+MAX_RUNS = 100_000
+"""The most runs one sweep may plan: a typo such as `--seeds 1-100000000` is an error, not a plan
+that exhausts the memory before the first run."""
+
 
 class SweepError(ValueError):
     """A sweep that cannot run as asked: `problems` holds one line per problem, each `error: ...` or
@@ -90,6 +94,9 @@ def parse_seed_range(text: str) -> list[int]:
     last = int(match.group(2)) if match.group(2) is not None else first
     if last < first:
         raise SweepError([f"error: --seeds: the range {text!r} is empty ({last} < {first})"])
+    if last - first + 1 > MAX_RUNS:
+        raise SweepError([f"error: --seeds: the range {text!r} holds {last - first + 1} seeds; "
+                          f"a sweep runs at most {MAX_RUNS}"])
     return list(range(first, last + 1))
 
 
@@ -144,6 +151,10 @@ def plan(scenario: Scenario | str | Path, *, seeds: Iterable[int],
     seed_list = _seeds(seeds, problems)
     grid = _settings_grid(settings or {}, problems)
     terrain_list = _terrains(terrains, problems)
+    runs = max(len(grid), 1) * max(len(seed_list), 1) * max(len(terrain_list), 1)
+    if runs > MAX_RUNS:
+        raise SweepError(problems + [f"error: the sweep has {runs} runs (settings x seeds x terrains); "
+                                     f"it may have at most {MAX_RUNS}"])
     # Axes with problems fall back to the scenario's own value, so the rest is still checked.
     specs = []
     for index, (setting, seed, (terrain, terrain_path)) in enumerate(itertools.product(
@@ -225,6 +236,9 @@ def _settings_grid(settings: Mapping[str, Sequence[Any]], problems: list[str]) -
             problems.append(f"error: --set {key}: values must be finite numbers, got {list(values)!r}")
         else:
             good[key] = values
+    if math.prod(len(values) for values in good.values()) > MAX_RUNS:
+        problems.append(f"error: --set: the settings make more than {MAX_RUNS} combinations")
+        return [{}]
     return [dict(zip(good, combo)) for combo in itertools.product(*good.values())]
 
 
