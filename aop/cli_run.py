@@ -76,6 +76,20 @@ def _errors(lines: list[str]) -> int:
     return EXIT_BAD_INPUT
 
 
+def _output_problems(args: argparse.Namespace) -> list[str]:
+    """`error: ...` lines for output paths that cannot be written, found before the run starts."""
+    problems = []
+    for flag in ("trace", "summary", "rerun"):
+        path = getattr(args, flag)
+        if path is None:
+            continue
+        if Path(path).is_dir():
+            problems.append(f"error: --{flag} {path}: is a directory; give a file name")
+        elif not Path(path).absolute().parent.is_dir():
+            problems.append(f"error: --{flag} {path}: no such folder {str(Path(path).parent)!r}")
+    return problems
+
+
 def run_command(args: argparse.Namespace) -> int:
     """Run `aop run` with parsed `args`; returns the exit status."""
     from aop.lang.diagnostics import DiagnosticError
@@ -98,6 +112,9 @@ def run_command(args: argparse.Namespace) -> int:
             problems.append(error.render())
     if args.scenario is None:
         problems.append("error: give a SCENARIO (a .toml file or a bundled name; see 'aop run --list')")
+    if args.terrain is not None and not Path(args.terrain).is_file():
+        problems.append(f"error: --terrain {args.terrain}: no such file")
+    problems.extend(_output_problems(args))
     if problems:
         return _errors(problems)
     try:

@@ -134,8 +134,21 @@ def test_unwritable_output_is_an_error_and_leaves_nothing(capsys, tmp_path):
     summary = tmp_path / "out.json"
     status, _, err = run(capsys, "tank-test1", "--summary", str(summary),
                          "--trace", str(tmp_path / "missing" / "t.jsonl"), *SHORT)
-    assert status == 2 and "error: cannot write" in err
+    assert status == 2 and error_lines(err) == [
+        f"error: --trace {tmp_path / 'missing' / 't.jsonl'}: no such folder '{tmp_path / 'missing'}'"]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_output_paths_and_terrain_are_checked_before_the_run(capsys, tmp_path):
+    folder = tmp_path / "d"
+    folder.mkdir()
+    status, out, err = run(capsys, "tank-test1", "--summary", str(folder), "--rerun", str(folder),
+                           "--terrain", str(tmp_path / "bed.csv"), *SHORT)
+    assert status == 2 and out == ""                      # refused before the run: no summary printed
+    assert error_lines(err) == [f"error: --terrain {tmp_path / 'bed.csv'}: no such file",
+                                f"error: --summary {folder}: is a directory; give a file name",
+                                f"error: --rerun {folder}: is a directory; give a file name"]
+    assert list(folder.iterdir()) == []
 
 
 def test_aop_diagnostic_fails_the_run_with_its_location(capsys, tmp_path):
