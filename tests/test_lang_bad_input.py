@@ -36,6 +36,12 @@ def test_nul_byte(tmp_path):
     assert d.message == "NUL byte in source text" and (d.span.line, d.span.col) == (2, 13)
 
 
+def test_a_number_too_large_for_a_float_is_an_error_not_infinity(tmp_path):
+    first, second = errors_of(tmp_path, b"agent a period 1e999\nbeliefs:\n    B(x, 2e400 m)\n")
+    assert first.message == second.message == "number too large (it would be infinite)"
+    assert [(d.span.line, d.span.col) for d in (first, second)] == [(1, 16), (3, 10)]
+
+
 def test_ten_thousand_nested_parentheses(tmp_path):
     text = "agent a period 1\nbeliefs: B(x, " + "(" * 10_000 + "1" + ")" * 10_000 + ")\n"
     [d] = errors_of(tmp_path, text.encode())
@@ -116,3 +122,10 @@ def test_value_in_a_request_pattern_is_a_located_error():
     d = exc.value.diagnostics[0]
     assert "REQUEST pattern takes a sender and an action" in d.message
     assert (d.span.line, d.span.col) == (2, 29)
+
+
+def test_a_file_named_twice_is_checked_once(tmp_path):
+    path = tmp_path / "a.aop"
+    path.write_text("agent a period 1\n")
+    programs, diags = check_files([path, tmp_path / "." / "a.aop"])
+    assert len(programs) == 1 and diags == []

@@ -32,7 +32,12 @@ def check_files(paths: Sequence[str | Path]) -> tuple[list[ast.Program], list[Di
     """Parse and check the files together; all diagnostics of all files, in file and line order.
 
     Returns the programs that parsed (checked or not) and the diagnostics. Never raises for bad input.
+    A file named twice (by the same or another spelling of its path) is read once.
     """
+    first_spelling: dict[Path, str | Path] = {}
+    for path in paths:
+        first_spelling.setdefault(Path(path).resolve(), path)
+    paths = list(first_spelling.values())
     programs: list[ast.Program] = []
     by_file: dict[str, list[Diagnostic]] = {str(p): [] for p in paths}
     unparsed_agents: set[str] = set()

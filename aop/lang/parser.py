@@ -568,15 +568,21 @@ def _children(node) -> list:
 
 
 def _check_depth(agents: list[ast.Agent], lines: list[str]) -> None:
-    """Reject trees deeper than MAX_DEPTH, without recursion (the later passes do recurse)."""
+    """Reject trees deeper than MAX_DEPTH, without recursion (the later passes do recurse), and
+    number literals too large for a float (`1e999` would be infinity)."""
     stack = [(a, 0) for a in agents]
+    huge = []
     while stack:
         node, depth = stack.pop()
         if depth > MAX_DEPTH:
             raise DiagnosticError([diagnostic(
                 "error", f"nesting too deep (more than {MAX_DEPTH} levels): split this expression",
                 node.span, lines)])
+        if isinstance(node, ast.Number) and not math.isfinite(node.value):
+            huge.append(diagnostic("error", "number too large (it would be infinite)", node.span, lines))
         stack.extend((child, depth + 1) for child in _children(node))
+    if huge:
+        raise DiagnosticError(sorted(huge, key=lambda d: (d.span.line, d.span.col)))
 
 
 _SKIPPED_OR_PAREN = re.compile(r'"(?:[^"\\\n]|\\.)*"|#[^\n]*|--[^\n]*|[()]')
