@@ -15,7 +15,7 @@ def test_the_five_tuple():
 
 
 @pytest.mark.parametrize("state, symbol, target", [
-    (Q0, 1, Q1), (Q0, 5, Q3), (Q0, 2, Q0),
+    (Q0, 1, Q1), (Q0, 5, Q3), (Q0, 2, Q0), (Q0, 3, Q0), (Q0, 4, Q0),
     (Q1, 1, Q1), (Q1, 2, Q2), (Q1, 3, Q3), (Q1, 5, Q3), (Q1, 4, Q0),
     (Q2, 2, Q2), (Q2, 1, Q1), (Q2, 3, Q3), (Q2, 5, Q3), (Q2, 4, Q0),
     (Q3, 4, Q0), (Q3, 5, Q3), (Q3, 1, Q3), (Q3, 2, Q3), (Q3, 3, Q3),

@@ -78,8 +78,11 @@ def test_eq5_override_when_forward_range_is_below_the_limit():
     fan = g.Fan(np.append(flat_ranges(10.0)[:3], 20.0), ANGLES, forward_echo=True)
     assert g.pursuit(fan, p, 0.0).override and g.pursuit(fan, p, 0.0).delta == pytest.approx(math.atan(10 / 20))
     assert g.first_version(fan, p).delta == pytest.approx(math.atan(10 / 20))
-    terrain = g.first_version(fan, params(forward_slope="terrain"))
-    assert terrain.delta == pytest.approx(math.atan(10.0 / 20.0))        # R1 = z0 here
+    # R1 = 6 m ≠ z0 = 10 m tells the two readings of b4 apart: z0 / R4 ("margin") or R1 / R4 ("terrain").
+    low = g.Fan(np.append(flat_ranges(6.0)[:3], 20.0), ANGLES, forward_echo=True)
+    assert g.first_version(low, p).delta == pytest.approx(math.atan(10.0 / 20.0))
+    terrain = g.first_version(low, params(forward_slope="terrain"))
+    assert terrain.override and terrain.delta == pytest.approx(math.atan(6.0 / 20.0))
     far = g.Fan(np.append(flat_ranges(10.0)[:3], 30.0), ANGLES, forward_echo=True)
     assert not g.pursuit(far, p, 0.0).override
 
