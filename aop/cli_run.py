@@ -197,22 +197,30 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
     return EXIT_OK
 
 
+def _number(value, spec: str) -> str:
+    """`value` formatted with `spec`, or "-" when the summary holds null (a non-finite metric)."""
+    return "-" if value is None else format(value, spec)
+
+
 def format_summary(summary: dict) -> str:
     """A few aligned lines for a person: outcome, clearance, altitude, fluttering, states, messages."""
-    if summary["collided"]:
-        outcome = f"COLLIDED at t = {summary['collision_time_s']:.1f} s"
+    n = summary
+    if n["collided"]:
+        outcome = f"COLLIDED at t = {_number(n['collision_time_s'], '.1f')} s"
     else:
         outcome = "no collision"
-    states = ", ".join(f"{k} {v:.1f} s" for k, v in summary["state_time_s"].items()) or "-"
+    states = ", ".join(f"{k} {_number(v, '.1f')} s" for k, v in n["state_time_s"].items()) or "-"
     rows = [
-        ("scenario", f"{summary['scenario']} (seed {summary['seed']})"),
-        ("outcome", f"{outcome} after {summary['sim_time_s']:.1f} s, {summary['distance_m']:.1f} m travelled"),
-        ("min clearance", f"{summary['min_clearance_m']:.2f} m"),
-        ("mean altitude", f"{summary['mean_altitude_m']:.2f} m (rms error {summary['altitude_rms_error_m']:.2f} m)"),
-        ("pitch reversals", str(summary["pitch_reversals"])),
+        ("scenario", f"{n['scenario']} (seed {n['seed']})"),
+        ("outcome", f"{outcome} after {_number(n['sim_time_s'], '.1f')} s, "
+                    f"{_number(n['distance_m'], '.1f')} m travelled"),
+        ("min clearance", f"{_number(n['min_clearance_m'], '.2f')} m"),
+        ("mean altitude", f"{_number(n['mean_altitude_m'], '.2f')} m "
+                          f"(rms error {_number(n['altitude_rms_error_m'], '.2f')} m)"),
+        ("pitch reversals", str(n["pitch_reversals"])),
         ("time per state", states),
-        ("messages", f"{summary['messages']} ({summary['deadline_misses']} deadline misses)"),
-        ("realtime factor", f"{summary['realtime_factor']:.0f}x ({summary['wall_time_s']:.2f} s wall)"),
+        ("messages", f"{n['messages']} ({n['deadline_misses']} deadline misses)"),
+        ("realtime factor", f"{_number(n['realtime_factor'], '.0f')}x ({_number(n['wall_time_s'], '.2f')} s wall)"),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)

@@ -192,3 +192,28 @@ def test_new_user_runs_sim_steep_cooperative_in_a_subprocess(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "min clearance" in result.stdout and result.stderr == ""
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("old,new,message", [
+    ('module = "aop.agents.sonar"', 'module = "os"',
+     "agents.sonar.module: module os holds no Actions registry for agent 'sonar'"),
+    ("cells = 500", "cells = 100000000", "mapper.cells: must be at most 10000"),
+])
+def test_scenario_values_that_would_crash_the_build_are_located_errors(capsys, tmp_path, old, new, message):
+    text = (bundled_dir() / "sim-steep-cooperative.toml").read_text()
+    assert old in text
+    (tmp_path / "s.toml").write_text(text.replace(old, new))
+    status, out, err = run(capsys, str(tmp_path / "s.toml"), *SHORT)
+    assert status == 2 and out == "" and "Traceback" not in err
+    [line] = error_lines(err)
+    assert line.startswith(f"{tmp_path / 's.toml'}:") and message in line
+
+
+def test_the_printed_summary_shows_a_null_metric_as_a_dash():
+    from aop.cli_run import format_summary
+    summary = {"scenario": "s", "seed": 1, "sim_time_s": 2.0, "wall_time_s": 0.01, "realtime_factor": 200.0,
+               "distance_m": 2.0, "collided": True, "collision_time_s": 1.5, "min_clearance_m": None,
+               "mean_altitude_m": 10.0, "altitude_rms_error_m": None, "pitch_reversals": 0, "messages": 3,
+               "deadline_misses": 0, "state_time_s": {"q0": 2.0}}
+    text = format_summary(summary)
+    assert "COLLIDED at t = 1.5 s" in text and "min clearance    - m" in text and "(rms error - m)" in text

@@ -36,6 +36,7 @@ from aop.plants.navigation import (CarriageNavigator, NoisySensors, SensorNoise,
 from aop.plants.sonar import SonarArray, SpecularMissModel, Transducer, TransducerMotor
 from aop.plants.terrain import Terrain
 from aop.plants.vehicle import Vehicle, VehicleParams, VehicleState
+from aop.runtime.bindings import registry_of
 from aop.runtime.topology import Network
 from aop.scenario.schema import Scenario
 
@@ -538,9 +539,14 @@ def _import_module(scenario: Scenario, name: str) -> Any:
     if module is None:
         return None
     try:
-        return importlib.import_module(module)
-    except ImportError as error:
+        loaded = importlib.import_module(module)
+    except (ImportError, SyntaxError) as error:
         raise _problem(scenario, ("agents", name, "module"), f"cannot import {module!r}: {error}") from None
+    try:
+        registry_of(loaded, name)
+    except ValueError as error:
+        raise _problem(scenario, ("agents", name, "module"), str(error)) from None
+    return loaded
 
 
 @dataclass

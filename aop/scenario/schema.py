@@ -243,7 +243,8 @@ class GuidanceSection:
 class MapperSection:
     """`[mapper]`: the occupancy grid and its search window (section 4.3, Fig. 6)."""
 
-    cells: int = option(500, doc="Grid side length in cells (the grid is cells x cells)", gt=0)
+    cells: int = option(500, doc="Grid side length in cells (the grid is cells x cells)",
+                        gt=0, le=10_000)
     cell_m: float = option(0.1, doc="Cell side", unit="m", gt=0)
     window_cells: int = option(50, doc="Search window side in cells", gt=0)
     mode: MapperMode = option("ideal", doc="Sensor model: ideal (eq. 20) or logodds", what="mapper mode")
