@@ -81,6 +81,12 @@ class GuidanceParams:
     beam_half_width: float = math.radians(5.0)
 
     def __post_init__(self) -> None:
+        for name in ("z0", "preview", "k_below", "kp", "kd", "survey_range", "collision_range",
+                     "lim_factor", "pitch_limit", "trim_pitch", "max_pitch_step", "max_speed",
+                     "beam_half_width"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} must be a number, got {value!r}")
         for name in ("z0", "preview", "survey_range", "collision_range", "lim_factor", "pitch_limit",
                      "max_speed", "max_pitch_step"):
             if not getattr(self, name) > 0:

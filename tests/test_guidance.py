@@ -154,3 +154,7 @@ def test_params_validation():
         g.simulation(k_below=0.5)
     with pytest.raises(ValueError):
         g.tank(survey_range=3.0, collision_range=5.0)
+    with pytest.raises(ValueError, match="max_pitch_step must be a number, got 'x'"):
+        g.simulation(max_pitch_step="x")
+    with pytest.raises(ValueError, match="kd must be a number"):
+        g.simulation(kd=True)
