@@ -24,8 +24,8 @@ The analysis (a wait-for graph over the kernel's own data, read only):
 3. **Report**: a wait-for cycle among the stuck processes (process → channel → the process holding
    its other end → …) through at least one non-daemon process. Daemons (mail boxes, couriers, the
    agents' control modules and actions processes) may wait for ever, as for the kernel's own
-   report: a cycle of daemons only is idle servers (a courier waits by offering `ready` to a mail
-   box whose guard for it is off), not a deadlock. A stuck process that reaches no cycle (e.g.
+   report: a cycle of daemons only is idle servers (an idle courier waits reading `give` from a
+   port that has nothing to send), not a deadlock. A stuck process that reaches no cycle (e.g.
    waiting on a channel no known process holds) is not reported either: its partner may hold the
    channel where the kernel cannot see it (an object's attribute, a channel made after the spawn).
 
