@@ -80,6 +80,7 @@ class RuntimeAgent:
         self._port_waiter = None
         self._actions_want_port = False
         self._futures: list = []           # (future, reply name, content name)
+        self._held: list = []              # ordinary messages taken with express ones, for the next tick
         self._last_missed = -1
         self._sleeping = False
         self._doorbell = self.kernel.channel(f"{name}.doorbell")
@@ -140,9 +141,13 @@ class RuntimeAgent:
                 self._port_held = True
                 if port.pending:
                     messages = yield from self.port.take_all()
+                    if interp.express:
+                        interp.express = max(0, interp.express - sum(1 for m in messages if m.express))
                 if self._futures:
                     yield from self._poll_futures()
                 self._release_port()
+            if self._held:
+                messages = self._with_held(messages)
             if messages:
                 self.messages_received += len(messages)
                 if stages:
@@ -209,6 +214,40 @@ class RuntimeAgent:
                 self._ticks += woke - k
                 k = woke
 
+    def _with_held(self, messages: list | None) -> list:
+        """This tick's messages with the ordinary ones an express boundary took earlier: the new
+        express messages first, then the held ordinary ones, then the new ordinary ones."""
+        held, self._held = self._held, []
+        if not messages:
+            return held
+        express = [m for m in messages if m.express]
+        return express + held + [m for m in messages if not m.express]
+
+    def take_express(self) -> Generator:
+        """An action boundary with an express message in the inbox (`interp.express`): run the
+        take-messages stage for the express messages only — INFORM updates beliefs, UNREQUEST drops
+        commitments (a running sequence stops at its next step), REQUEST fires commitment rules —
+        and answer what that leaves to answer. Ordinary messages taken with them are held for the
+        next tick, ahead of the ones that arrive meanwhile."""
+        interp = self.interp
+        yield from self._acquire_port()
+        try:
+            if not interp.express or not self.port.pending:   # the control module took them meanwhile
+                interp.express = 0
+                return
+            messages = yield from self.port.take_all()
+            express = [m for m in messages if m.express]
+            interp.express = max(0, interp.express - len(express))
+            self._held.extend(m for m in messages if not m.express)
+            if express:
+                self.messages_received += len(express)
+                self._stage("take_express")
+                interp.take_messages(express)
+            if interp.replies:
+                yield from self._send_replies()
+        finally:
+            self._port_held = False
+
     def _run_instantaneous(self, due: list) -> list:
         """Run, in order, the leading due commitments that call a plain-function primitive (no
         generator: zero virtual time apart from its CPU charge) while the actions process is idle;
@@ -237,6 +276,8 @@ class RuntimeAgent:
                 yield self._wake.read()
                 continue
             k, commitment = self._queue.pop(0)
+            if interp.express:                 # an action boundary: express messages first
+                yield from self.take_express()
             plain = self._plain_primitive(commitment.action)
             if plain is None:
                 yield from interp.execute(commitment)
@@ -262,12 +303,14 @@ class RuntimeAgent:
 
     def _can_sleep(self) -> bool:
         return (not self._queue and self._actions_idle and not self._futures and not self._port_held
-                and not self.port.pending and not self.interp.replies
+                and not self.port.pending and not self.interp.replies and not self._held
                 and not any(c.standing and c.kind == "do" for c in self.interp.commitments.held))
 
     def message_arrived(self, msg: Any = None) -> None:
         """The port's `on_arrival` hook: a message reached the mail box's inbox; wake a sleeping agent."""
         self.arrivals += 1
+        if msg is not None and msg.express:
+            self.interp.express += 1
         if self._sleeping:
             self._sleeping = False
             self.kernel.spawn(_poke(self._doorbell), f"{self.name}.doorbell")

@@ -150,6 +150,7 @@ class Interpreter:
         self.instructions = 0.0            # charged by the host at its next compute
         self.replies: list = []            # (request message, content) the control module sends
         self.current: Commitment | None = None
+        self.express = 0                   # express messages in the inbox not yet taken (host's on_arrival)
         self._cap_cache: dict = {}
         self._cap_version = (-1, -1)       # (beliefs version, commitments version or -1) of the cache
         self._caps_version = (-1, -1)      # the same, for mind.capabilities
@@ -453,6 +454,11 @@ class Interpreter:
         """False once the running commitment was dropped (checked at each step of a sequence)."""
         return self.current is None or self.current.status == "active"
 
+    def take_express(self) -> Generator:
+        """At an action boundary (`self.express` set): the take-messages stage for the express
+        messages only, through the host (RuntimeAgent.take_express)."""
+        return (yield from self.host.take_express())
+
     def current_to(self) -> str:
         return self.current.to if self.current is not None else self.name
 
@@ -476,6 +482,8 @@ class Interpreter:
             alternatives = [a for a in action[1:]]
             if name == "THEN":
                 for step in alternatives:
+                    if self.express:           # an action boundary: express messages first
+                        yield from self.host.take_express()
                     if not self.still_committed() or not self.capable(step):
                         return False
                     yield from self.run_value(step)

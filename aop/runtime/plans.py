@@ -91,6 +91,8 @@ class SeqPlan(Plan):
 
     def run(self, env: dict, it: Any) -> Generator:
         for k, step in enumerate(self.steps):
+            if it.express:             # an action boundary: express messages first (at most once a step)
+                yield from it.take_express()
             if not it.still_committed():
                 return False
             if not step.capable(env, it):
