@@ -165,9 +165,17 @@ def adjacent_slopes(ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
 
     `ranges`, `angles` (…, n) in fan order (down first). Returns (…, n − 1): slope i − 1 joins the
     echoes of beams i − 1 and i. A flat bed under a level body gives 0; a bed rising ahead, > 0.
+
+    The paper's tan⁻¹ of the ratio, not the quadrant-aware arctan2: the result is the inclination of
+    the line through the two echoes, always in [−π/2, π/2]. When the later beam's echo lands nearer
+    in x than the earlier one's (a short 60° echo ahead of a long 30° one) both differences are
+    negative, so tan⁻¹ gives a nose-down b_i where arctan2 would give a near-π "slope" that is no
+    inclination at all (docs/guidance.md, "Eq. 1 quadrant"). Computed as arctan2 with the sign of Δx
+    folded into the numerator over |Δx|: the same value without dividing by zero (Δx = 0: ±π/2).
     """
     x, z = beam_points(ranges, angles)
-    return -np.arctan2(np.diff(z, axis=-1), np.diff(x, axis=-1))
+    dz, dx = np.diff(z, axis=-1), np.diff(x, axis=-1)
+    return -np.arctan2(np.where(dx < 0, -dz, dz), np.abs(dx))
 
 
 def slopes_from_below(r1: float | np.ndarray, ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:

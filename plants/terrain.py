@@ -16,6 +16,7 @@ and 8) and of its tank experiments (section 7); see docs/plants.md.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
@@ -259,6 +260,46 @@ class Terrain:
 
 # ------------------------------------------------------------------------------------- generators
 
+def _check(generator: str, name: str, value, *, low: float | None = None, high: float | None = None,
+           low_open: bool = False, high_open: bool = False, integer: bool = False) -> float:
+    """`value` as a float, or ValueError naming the generator's parameter `name` and its bound.
+
+    The generators call this up front, so a bad parameter (a negative or zero length, a NaN) is a
+    one-line message instead of numpy RuntimeWarnings and an error from deep inside the build."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral if integer else numbers.Real):
+        kind = "an integer" if integer else "a number"
+        raise ValueError(f"{generator}: {name} must be {kind}, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{generator}: {name} must be a finite number, got {value!r}")
+    if low is not None and (value <= low if low_open else value < low):
+        bound = f"greater than {low:g}" if low_open else f"at least {low:g}"
+        bound = "positive" if (low == 0 and low_open) else bound
+        raise ValueError(f"{generator}: {name} must be {bound}, got {value!r}")
+    if high is not None and (value >= high if high_open else value > high):
+        bound = f"less than {high:g}" if high_open else f"at most {high:g}"
+        raise ValueError(f"{generator}: {name} must be {bound}, got {value!r}")
+    return value
+
+
+def _check_range(generator: str, name: str, pair, *, low: float, high: float | None = None,
+                 low_open: bool = False, high_open: bool = False) -> None:
+    """A (min, max) pair parameter: two numbers within the bounds, min <= max."""
+    if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+        raise ValueError(f"{generator}: {name} must be a pair (min, max), got {pair!r}")
+    for which, value in zip(("min", "max"), pair):
+        _check(generator, f"{name} {which}", value, low=low, high=high, low_open=low_open,
+               high_open=high_open)
+    if pair[0] > pair[1]:
+        raise ValueError(f"{generator}: {name} must be (min, max) with min <= max, got {tuple(pair)!r}")
+
+
+def _check_length_spacing(generator: str, length, spacing) -> None:
+    _check(generator, "length", length, low=0.0, low_open=True)
+    _check(generator, "spacing", spacing, low=0.0, low_open=True)
+    if spacing > length:
+        raise ValueError(f"{generator}: spacing must not exceed length, got spacing {spacing!r} "
+                         f"and length {length!r}")
+
 def smooth(rng: np.random.Generator, length: float = 1000.0, mean_depth: float = 60.0,
            relief: float = 24.0, max_slope_deg: float = 8.0, spacing: float = 2.5,
            n_modes: int = 6, wavelengths: tuple[float, float] = (80.0, 600.0)) -> Terrain:
@@ -267,8 +308,14 @@ def smooth(rng: np.random.Generator, length: float = 1000.0, mean_depth: float =
     `n_modes` sinusoids with wavelengths drawn log-uniformly in `wavelengths` (m) and random phases
     and weights are scaled so the bed's peak-to-peak relief is `relief` (m) around `mean_depth`,
     unless that would make a segment steeper than `max_slope_deg`, in which case the slope bound
-    wins. Vertices every `spacing` m over [0, length].
+    wins. Vertices every `spacing` m over [0, length]. ValueError names a bad parameter.
     """
+    _check_length_spacing("smooth", length, spacing)
+    _check("smooth", "mean_depth", mean_depth)
+    _check("smooth", "relief", relief, low=0.0)
+    _check("smooth", "max_slope_deg", max_slope_deg, low=0.0, high=90.0, low_open=True, high_open=True)
+    _check("smooth", "n_modes", n_modes, low=1, integer=True)
+    _check_range("smooth", "wavelengths", wavelengths, low=0.0, low_open=True)
     x = np.linspace(0.0, length, int(round(length / spacing)) + 1)
     wavelength = np.exp(rng.uniform(*np.log(wavelengths), size=n_modes))
     phase = rng.uniform(0.0, 2 * np.pi, size=n_modes)
@@ -292,8 +339,17 @@ def steep(rng: np.random.Generator, length: float = 1000.0, mean_depth: float = 
     by a height drawn in `step_height` (m) at a slope drawn in `cliff_slope_deg` (up to near
     vertical). Its sign is random, except that the cumulative offset is kept within ±`max_offset` m
     of `mean_depth` (a cliff that would leave the band goes the other way). The cliffs' corners are
-    vertices of the profile, so the polyline holds them exactly.
+    vertices of the profile, so the polyline holds them exactly. ValueError names a bad parameter;
+    `n_steps` is at most 26, the most cliffs 3 % of the length apart that fit in the middle 80 %.
     """
+    _check_length_spacing("steep", length, spacing)
+    _check("steep", "mean_depth", mean_depth)
+    _check("steep", "n_steps", n_steps, low=0, high=26, integer=True)
+    _check_range("steep", "step_height", step_height, low=0.0)
+    _check_range("steep", "cliff_slope_deg", cliff_slope_deg, low=0.0, high=90.0, low_open=True,
+                 high_open=True)
+    _check("steep", "max_offset", max_offset, low=0.0)
+    _check("steep", "base_relief", base_relief, low=0.0)
     base = smooth(rng, length, mean_depth, relief=base_relief, max_slope_deg=6.0, spacing=spacing)
     min_gap = 0.03 * length
     positions = np.sort(rng.uniform(0.1 * length, 0.9 * length - min_gap * n_steps, size=n_steps))
@@ -329,8 +385,17 @@ def tank(rng: np.random.Generator | None = None, length: float = 30.0, floor_dep
     `wall_x` up to `wall_top_depth`. A carriage at the paper's 3 m reference altitude over the floor
     (z = 7) faces the plate as it enters the valley, so a pure terrain follower meets the highest
     hill head on (test 1). With `rng`, feature positions and heights are jittered by up to
-    ±`jitter` m; without, the layout is the nominal one.
+    ±`jitter` m; without, the layout is the nominal one. ValueError names a bad parameter.
     """
+    _check("tank", "length", length, low=0.0, low_open=True)
+    for name, value in (("floor_depth", floor_depth), ("valley_depth", valley_depth),
+                        ("hill_top_depth", hill_top_depth), ("wall_x", wall_x),
+                        ("wall_top_depth", wall_top_depth)):
+        _check("tank", name, value)
+    _check("tank", "plate_slope_deg", plate_slope_deg, low=0.0, high=90.0, low_open=True, high_open=True)
+    _check("tank", "roughness_amplitude", roughness_amplitude, low=0.0)
+    _check("tank", "roughness_wavelength", roughness_wavelength, low=0.0, low_open=True)
+    _check("tank", "jitter", jitter, low=0.0)
     def j() -> float:
         return float(rng.uniform(-jitter, jitter)) if rng is not None else 0.0
 

@@ -217,3 +217,41 @@ def test_the_printed_summary_shows_a_null_metric_as_a_dash():
                "deadline_misses": 0, "state_time_s": {"q0": 2.0}}
     text = format_summary(summary)
     assert "COLLIDED at t = 1.5 s" in text and "min clearance    - m" in text and "(rms error - m)" in text
+
+
+@pytest.mark.parametrize("value", ["-5.0", "0.0"])
+def test_a_bad_terrain_generator_parameter_is_one_located_error_naming_it(capsys, tmp_path, value):
+    import warnings
+    text = (bundled_dir() / "sim-steep-cooperative.toml").read_text()
+    old = "params = { length = 500.0 }"
+    assert old in text
+    (tmp_path / "s.toml").write_text(text.replace(old, f"params = {{ length = {value} }}"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                  # no numpy RuntimeWarning leaks
+        status, out, err = run(capsys, str(tmp_path / "s.toml"), *SHORT)
+    assert status == 2 and out == "" and "Traceback" not in err
+    [line] = error_lines(err)
+    assert line.startswith(f"{tmp_path / 's.toml'}:")
+    assert f"error: terrain.params: steep: length must be positive, got {value}" in line
+
+
+def test_the_run_progress_bar_draws_the_same_line_as_ever_with_the_sweeps_shared_bar():
+    import io
+
+    from aop.progress import LineBar
+    from aop.scenario.progress import ProgressBar
+    from aop.sweep.progress import SweepProgress
+
+    assert issubclass(ProgressBar, LineBar) and issubclass(SweepProgress, LineBar)
+    stream = io.StringIO()
+    bar = ProgressBar(stream, "tank-test2 ")
+    bar(3.0, 10.0, 0.5)
+    bar(10.0, 10.0, 2.0)                                   # the end is always drawn
+    bar.close()
+    bar.close()                                            # a second close writes nothing
+    assert stream.getvalue() == (
+        "\rtank-test2 [" + "#" * 9 + "." * 21 + "]     3.0/10.0 s         6x real time"
+        "\rtank-test2 [" + "#" * 30 + "]    10.0/10.0 s         5x real time\n")
+    silent = io.StringIO()
+    ProgressBar(silent).close()                            # never drew: no newline
+    assert silent.getvalue() == ""

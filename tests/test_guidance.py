@@ -1,6 +1,7 @@
 """The guidance laws of §4 on hand-computed cases, and the stability derivation of λ."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -158,3 +159,23 @@ def test_params_validation():
         g.simulation(max_pitch_step="x")
     with pytest.raises(ValueError, match="kd must be a number"):
         g.simulation(kd=True)
+
+
+def test_eq1_is_the_papers_tan_inverse_when_the_60_degree_echo_lands_nearer_in_x():
+    # Level body; R2 = 20 m at 30°, R3 = 5 m at 60°: echo 3 at x = 4.33 m lies nearer than echo 2 at
+    # x = 10 m, and higher. tan⁻¹ of the ratio gives a nose-down −69.1°; arctan2 would give +110.9°.
+    r = np.array([10.0, 20.0, 5.0])
+    x, z = g.beam_points(r, ANGLES[:3])
+    assert x[2] < x[1] and z[2] < z[1]
+    b3 = g.adjacent_slopes(r, ANGLES[:3])[1]
+    assert b3 == pytest.approx(-math.atan((z[2] - z[1]) / (x[2] - x[1])))
+    assert b3 == pytest.approx(math.radians(-69.064), abs=1e-4)
+    assert -math.pi / 2 <= b3 < 0
+
+
+def test_eq1_with_echoes_at_the_same_x_is_a_vertical_slope_without_division_warnings():
+    # Two beams both at 0°: both echoes at x = 0, Δx = 0.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        b = g.adjacent_slopes(np.array([10.0, 4.0]), np.array([0.0, 0.0]))
+    assert b[0] == pytest.approx(math.pi / 2)       # the second echo 6 m higher: a wall rising ahead

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -236,3 +237,13 @@ def test_reaching_a_solid_ceiling_is_a_collision():
     collided, when = collision(t, x, z, terrain.altitude, terrain.distance, hull_radius_m=0.3)
     assert collided and when == pytest.approx(3.4)
     assert min_clearance(x, z, terrain.distance) == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("reference", [1e200, 1.7e308, -1.7e308])
+def test_rms_error_of_an_extreme_reference_does_not_overflow_or_warn(reference):
+    # A scenario's guidance.z0_m may be any positive float; the RMS is then ~|reference|, no warning.
+    t, x, z, _ = level_run(altitude_m=10.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rms = altitude_rms_error(t, x, z, flat_altitude, reference)
+    assert rms == pytest.approx(abs(reference), rel=1e-12)

@@ -127,3 +127,52 @@ def test_carriage_plot_shows_the_command_instead_of_pitch(tmp_path):
     assert all(p.read_bytes().startswith(PNG_MAGIC) for p in paths)
     with pytest.raises(PlotInputError, match="no sample events"):
         run_from_events([{"kind": "send", "t": 0.0}])
+
+
+@pytest.mark.parametrize("name", ["x.jpg", "figs.svg"])
+def test_an_out_with_another_file_extension_is_an_error_and_makes_no_folder(run_files, tmp_path, capsys, name):
+    trace, _, _ = run_files
+    out = tmp_path / name
+    assert main(["plot", str(trace), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "folder or a .png file" in err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("phase", ["render", "rename"])
+def test_a_failure_part_way_leaves_no_png_of_this_call(run_files, tmp_path, monkeypatch, phase):
+    import os
+
+    from aop.viz import plots
+    trace, _, _ = run_files
+    run = load_run(trace)
+    out = tmp_path / "figs"
+    calls = {"n": 0}
+    if phase == "render":
+        real = plots._render_png
+
+        def flaky(fig, path):
+            calls["n"] += 1
+            if calls["n"] == 3:
+                raise OSError(28, "No space left on device")
+            return real(fig, path)
+        monkeypatch.setattr(plots, "_render_png", flaky)
+    else:
+        real_replace = os.replace
+
+        def flaky_replace(src, dst):
+            calls["n"] += 1
+            if calls["n"] == 3:
+                raise OSError(28, "No space left on device")
+            return real_replace(src, dst)
+        monkeypatch.setattr(plots.os, "replace", flaky_replace)
+    with pytest.raises(OSError):
+        write_figures(run, out, ["all"])
+    assert calls["n"] == 3
+    assert not out.exists() or list(out.iterdir()) == []     # no PNG, no temporary file
+    # A folder that was there before is kept, and still nothing of this call is in it.
+    out.mkdir(exist_ok=True)
+    calls["n"] = 0
+    with pytest.raises(OSError):
+        write_figures(run, out, ["all"])
+    assert out.is_dir() and list(out.iterdir()) == []

@@ -447,3 +447,14 @@ def test_docs_describe_every_key():
     missing = [f"{cls.__name__}.{f.name}" for cls in sections for f in toml_fields(cls) if not documented(f.name)]
     assert not missing
     assert all(dataclasses.is_dataclass(cls) for cls in sections)
+
+
+@pytest.mark.parametrize("new, key, words", [
+    ('[mapper]\ncells = 100000000', "mapper.cells", "must be at most 10000, got 100000000"),
+    ('[mapper]\ncell_m = 0', "mapper.cell_m", "must be greater than 0, got 0"),
+    ('[sonar]\nmax_range_m = -1.5e8', "sonar.max_range_m", "must be greater than 0, got -1.5e+08"),
+])
+def test_out_of_range_integers_are_printed_as_integers_and_floats_as_g(new, key, words):
+    _, found_key, message = single_problem(MINIMAL.replace('[terrain]', f'{new}\n\n[terrain]'))
+    assert found_key == key
+    assert words in message

@@ -208,3 +208,25 @@ def test_tank_far_side_is_a_solid_wall_and_the_sea_surface_is_not():
     assert not sea.is_solid(5.0, -1.0) and sea.distance(5.0, 0.4) > 10.0
     with pytest.raises(ValueError):
         Terrain(np.array([0.0, 1.0]), np.array([5.0, 5.0]), ceiling_solid=True)
+
+
+@pytest.mark.parametrize("make, kwargs, match", [
+    (steep, {"length": -5.0}, r"steep: length must be positive, got -5\.0"),
+    (steep, {"length": 0.0}, r"steep: length must be positive"),
+    (steep, {"length": math.nan}, r"steep: length must be a finite number"),
+    (smooth, {"length": -5.0}, r"smooth: length must be positive"),
+    (smooth, {"spacing": 0.0}, r"smooth: spacing must be positive"),
+    (smooth, {"length": 1.0, "spacing": 2.5}, r"spacing must not exceed length"),
+    (smooth, {"wavelengths": (600.0, 80.0)}, r"wavelengths must be \(min, max\)"),
+    (steep, {"n_steps": 3.5}, r"n_steps must be an integer"),
+    (steep, {"n_steps": 40}, r"n_steps must be at most 26"),
+    (steep, {"cliff_slope_deg": (60.0, 90.0)}, r"cliff_slope_deg max must be less than 90"),
+    (tank, {"length": -1.0}, r"tank: length must be positive"),
+    (tank, {"roughness_wavelength": 0.0}, r"tank: roughness_wavelength must be positive"),
+])
+def test_generators_reject_bad_parameters_up_front_naming_them_without_numpy_warnings(make, kwargs, match):
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # a numpy RuntimeWarning would fail the test
+        with pytest.raises(ValueError, match=match):
+            make(np.random.default_rng(0), **kwargs)

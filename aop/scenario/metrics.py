@@ -67,10 +67,18 @@ def mean_altitude(t: ArrayLike, x: ArrayLike, z: ArrayLike, altitude: Clearance)
 
 def altitude_rms_error(t: ArrayLike, x: ArrayLike, z: ArrayLike, altitude: Clearance,
                        reference_m: float) -> float:
-    """The root of the time-averaged squared difference between altitude and `reference_m` (m)."""
+    """The root of the time-averaged squared difference between altitude and `reference_m` (m).
+
+    Computed on the values divided by the largest magnitude among them and the reference, so an
+    extreme `reference_m` (a scenario's `guidance.z0_m` of 1e200) neither overflows in the square
+    nor in the difference; the result is then multiplied back (inf only if the RMS itself is)."""
     t, x, z = _samples(t, x, z)
-    error = _clearance(altitude, x, z) - reference_m
-    return float(np.sqrt(_time_average(t, error * error)))
+    values = _clearance(altitude, x, z)
+    scale = max(float(np.max(np.abs(values))), abs(float(reference_m)))
+    if not scale > 0:
+        return 0.0
+    error = values / scale - float(reference_m) / scale
+    return scale * float(np.sqrt(_time_average(t, error * error)))
 
 
 def pitch_reversals(pitch_rad: ArrayLike, min_swing_rad: float = DEFAULT_MIN_SWING_RAD) -> int:

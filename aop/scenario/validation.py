@@ -139,6 +139,13 @@ def shown(value: object) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def number_text(value: float) -> str:
+    """A number for a message: an integer in full (100000000, not 1e+08), a float as `:g`."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return str(value)
+    return f"{value:g}"
+
+
 class Builder:
     """Converts parsed TOML into section dataclasses, collecting problems.
 
@@ -251,7 +258,7 @@ class Builder:
                   ("le", value <= _bound(meta, "le", math.inf), "at most"))
         for name, holds, words in bounds:
             if meta.get(name) is not None and not holds:
-                return self.error(path, f"must be {words} {meta[name]:g}, got {value:g}")
+                return self.error(path, f"must be {words} {number_text(meta[name])}, got {number_text(value)}")
         return value
 
     def convert_choice(self, choices: tuple[str, ...], meta: Mapping[str, object], value: object,

@@ -313,8 +313,8 @@ def expand_kinds(kinds: Iterable[str]) -> list[str]:
     return list(KINDS) if "all" in wanted else [k for k in KINDS if k in wanted]
 
 
-def _save_png(fig, path: Path) -> None:
-    """Render `fig` to a temporary PNG beside `path`, then rename it into place."""
+def _render_png(fig, path: Path) -> Path:
+    """Render `fig` to a temporary PNG beside `path` (a hidden name); returns the temporary path."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     FigureCanvasAgg(fig)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
@@ -322,16 +322,38 @@ def _save_png(fig, path: Path) -> None:
     try:
         fig.savefig(tmp, format="png")
         os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        raise
+    return Path(tmp)
+
+
+def _save_pngs(figures: Mapping[str, Any], paths: Mapping[str, Path]) -> None:
+    """Write every figure all-or-nothing: all to temporary names first, then rename all into place.
+
+    A failure while rendering removes the temporary files; a failure while renaming also removes
+    the PNGs already renamed by this call, so no PNG of this call is left behind either way."""
+    temporary: dict[str, Path] = {}
+    placed: list[Path] = []
+    try:
+        for kind, fig in figures.items():
+            temporary[kind] = _render_png(fig, paths[kind])
+        for kind, tmp in temporary.items():
+            os.replace(tmp, paths[kind])
+            placed.append(paths[kind])
+    except BaseException:
+        for path in (*temporary.values(), *placed):
+            path.unlink(missing_ok=True)
         raise
 
 
 def output_paths(out: str | os.PathLike, kinds: Sequence[str], stem: str = "run") -> dict[str, Path]:
     """Where each figure goes: `out` itself when it ends in .png (one kind only), else
-    `out/<stem>-<kind>.png` in the folder `out` (created)."""
+    `out/<stem>-<kind>.png` in the folder `out` (created). Any other file extension (x.jpg) is a
+    ValueError, unless `out` is an existing folder: a folder named x.jpg is never created."""
     out = Path(out)
+    if out.suffix and out.suffix.lower() != ".png" and not out.is_dir():
+        raise ValueError(f"{out}: --out must be a folder or a .png file, not a {out.suffix!r} file")
     if out.suffix.lower() == ".png":
         if len(kinds) != 1:
             raise ValueError(f"{out}: one PNG file holds one figure; give a folder for {len(kinds)} kinds")
@@ -343,13 +365,23 @@ def write_figures(run: RunData, out: str | os.PathLike, kinds: Iterable[str] = (
                   summary: Mapping[str, Any] | None = None, stem: str | None = None) -> list[Path]:
     """Draw the figures of `kinds` and write them as PNG (see `output_paths`); returns the paths.
 
-    Every figure is drawn before any file is written, so a drawing error leaves no PNG at all.
+    Every figure is drawn before any file is written, so a drawing error leaves no PNG at all, and
+    the files are written all-or-nothing (`_save_pngs`): a failure part way leaves no PNG of this
+    call behind (nor the folder, when this call created it and it is left empty).
     """
     chosen = expand_kinds(kinds)
     paths = output_paths(out, chosen, stem or Path(run.source).stem or "run")
     figures = {kind: FIGURES[kind](run, summary) for kind in chosen}
-    for kind, path in paths.items():
+    created = [parent for parent in {path.parent for path in paths.values()} if not parent.exists()]
+    for path in paths.values():
         path.parent.mkdir(parents=True, exist_ok=True)
-    for kind, fig in figures.items():
-        _save_png(fig, paths[kind])
+    try:
+        _save_pngs(figures, paths)
+    except BaseException:
+        for parent in created:
+            try:
+                parent.rmdir()
+            except OSError:
+                pass
+        raise
     return list(paths.values())
