@@ -152,6 +152,7 @@ class Interpreter:
         self.current: Commitment | None = None
         self.express = 0                   # express messages in the inbox not yet taken (host's on_arrival)
         self._cap_cache: dict = {}
+        self._always: set = set()          # actions an unconditional capability rule allows (unless refrained)
         self._cap_version = (-1, -1)       # (beliefs version, commitments version or -1) of the cache
         self._caps_version = (-1, -1)      # the same, for mind.capabilities
         self._expanding: set = set()
@@ -306,8 +307,9 @@ class Interpreter:
             self._answer(commitment, "refused")
             return None
         self.commitments.hold(commitment)
-        self._emit("commit", id=commitment.ident, to=to, action=action, standing=False,
-                   commitment_kind="do")
+        if self._trace is not None:
+            self._trace.emit("commit", agent=self.name, id=commitment.ident, to=to, action=action,
+                             standing=False, commitment_kind="do")
         return commitment
 
     def refrain(self, action: Any, to: str) -> None:
@@ -323,8 +325,9 @@ class Interpreter:
         if commitment.kind == "refrain":
             self._refrains -= 1
         self.commitments.end(commitment, status, why)
-        self._emit("drop" if status == "dropped" else status, id=commitment.ident, to=commitment.to,
-                   action=commitment.action, why=why)
+        if self._trace is not None:
+            self._trace.emit("drop" if status == "dropped" else status, agent=self.name,
+                             id=commitment.ident, to=commitment.to, action=commitment.action, why=why)
         if status != "done":
             self._answer(commitment, status)
 
@@ -363,6 +366,12 @@ class Interpreter:
         """Whether the agent can do `action` now: not refrained, and a capability rule allows it,
         or it is a macro with a capable expansion (unless a capability rule names the macro: then
         only such rules decide), a combinator with a capable expansion, or a communicative action."""
+        if not self._refrains:
+            try:
+                if action in self._always:     # no belief or commitment can change that
+                    return True
+            except TypeError:
+                pass
         version = self._capability_version()
         if version != self._cap_version:
             self._cap_cache.clear()
@@ -383,7 +392,15 @@ class Interpreter:
             return False
         for rule in self.compiled.capabilities:
             env = rule.action(action, {})
-            if env is not None and c.holds(rule.condition, env, self) is not None:
+            if env is None:
+                continue
+            if rule.condition is None:
+                try:
+                    self._always.add(action)
+                except TypeError:
+                    pass
+                return True
+            if c.holds(rule.condition, env, self) is not None:
                 return True
         name = head(action)
         macro = self.compiled.macros.get(name)

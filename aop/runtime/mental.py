@@ -182,8 +182,10 @@ class Commitments:
         """Move `commitment` out of the held list with its final `status` and the reason."""
         commitment.status = status
         commitment.why = why
-        if commitment in self.held:
-            self.held.remove(commitment)
+        try:
+            self.held.remove(commitment)       # identity (eq=False): one scan
+        except ValueError:
+            pass
         self.ended.append(commitment)
         self.version += 1
 
