@@ -12,6 +12,7 @@ passed as `it`. `run` is a generator (it may yield kernel commands: compute, cha
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Any, Generator
 
 from aop.lang import ast
@@ -19,16 +20,18 @@ from aop.lang import ast
 from . import compile as c
 
 
-class Plan:
-    """An action ready to run."""
+class Plan(ABC):
+    """An action ready to run: each kind of action node compiles to one subclass."""
 
     __slots__ = ()
 
+    @abstractmethod
     def capable(self, env: dict, it: Any) -> bool:
-        raise NotImplementedError
+        """Whether the agent `it` could carry this action out now, with the bindings `env`."""
 
+    @abstractmethod
     def run(self, env: dict, it: Any) -> Generator:
-        raise NotImplementedError
+        """Carry the action out: a generator of kernel commands, run in the agent's process."""
 
 
 class ValuePlan(Plan):
