@@ -46,6 +46,13 @@ def command_modules() -> list[str]:
     return list(BUILTIN_COMMAND_MODULES) + found
 
 
+def report_errors(lines: Sequence[str]) -> int:
+    """Print each problem as one `error: ...` line on stderr (located lines as they are); returns 2."""
+    for line in lines:
+        print(line if line.startswith("error: ") or ": error: " in line else f"error: {line}", file=sys.stderr)
+    return USAGE_ERROR
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand."""
     parser = _Parser(prog="aop", description="Agent-oriented programs on a simulated transputer "

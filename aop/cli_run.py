@@ -19,6 +19,8 @@ import math
 import sys
 from pathlib import Path
 
+from aop.cli import report_errors
+
 EXIT_OK = 0
 EXIT_SIMULATION_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -70,12 +72,6 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run_command)
 
 
-def _errors(lines: list[str]) -> int:
-    for line in lines:
-        print(line if line.startswith("error: ") or ": error: " in line else f"error: {line}", file=sys.stderr)
-    return EXIT_BAD_INPUT
-
-
 def _output_problems(args: argparse.Namespace) -> list[str]:
     """`error: ...` lines for output paths that cannot be written, found before the run starts."""
     problems = []
@@ -116,7 +112,7 @@ def run_command(args: argparse.Namespace) -> int:
         problems.append(f"error: --terrain {args.terrain}: no such file")
     problems.extend(_output_problems(args))
     if problems:
-        return _errors(problems)
+        return report_errors(problems)
     try:
         scenario = load(args.scenario)
         overrides: dict[str, object] = {}
@@ -129,7 +125,7 @@ def run_command(args: argparse.Namespace) -> int:
         if overrides:
             scenario = scenario.with_overrides(overrides)
     except ScenarioError as error:
-        return _errors([p.render() for p in error.problems])
+        return report_errors([p.render() for p in error.problems])
     return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError, FaultSpecError))
 
 
@@ -146,9 +142,9 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
         try:
             recorder = RunRecorder(args.rerun)
         except RecordingError as error:
-            return _errors([f"error: {error}"])
+            return report_errors([f"error: {error}"])
         except OSError as error:
-            return _errors([f"error: cannot write {args.rerun}: {error.strerror or error}"])
+            return report_errors([f"error: cannot write {args.rerun}: {error.strerror or error}"])
     try:
         result = run_scenario(scenario, trace_path=args.trace, summary_path=args.summary, progress=bar,
                               recorder=recorder, faults=tuple(args.fault or ()))
@@ -172,7 +168,7 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
         if bar:
             bar.close()
         where = error.filename or ""
-        return _errors([f"error: cannot write {where}: {error.strerror or error}"])
+        return report_errors([f"error: cannot write {where}: {error.strerror or error}"])
     except bad_input as error:
         if bar:
             bar.close()
@@ -181,12 +177,12 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
                 print(d.render(), file=sys.stderr)
             return EXIT_BAD_INPUT
         if isinstance(error, FaultSpecError):
-            return _errors([error.render()])
+            return report_errors([error.render()])
         if hasattr(error, "problems"):
-            return _errors([p.render() for p in error.problems])
+            return report_errors([p.render() for p in error.problems])
         if hasattr(error, "items") and not hasattr(error, "render"):
-            return _errors(str(error).splitlines())
-        return _errors([error.render()])
+            return report_errors(str(error).splitlines())
+        return report_errors([error.render()])
     if bar:
         bar.close()
     print(format_summary(result.summary))

@@ -15,6 +15,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from aop.cli import report_errors
+
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
@@ -44,12 +46,6 @@ def register(subparsers) -> None:
     parser.add_argument("--table", action="store_true", help="print the metrics by setting (mean ± std)")
     parser.add_argument("--plot", metavar="OUT.png", help="draw the metrics by setting to a PNG")
     parser.set_defaults(func=sweep_command)
-
-
-def _errors(lines: list[str]) -> int:
-    for line in lines:
-        print(line if line.startswith("error: ") or ": error: " in line else f"error: {line}", file=sys.stderr)
-    return EXIT_BAD_INPUT
 
 
 def parse_arguments(args: argparse.Namespace) -> tuple[dict, list[str]]:
@@ -102,11 +98,11 @@ def sweep_command(args: argparse.Namespace) -> int:
         specs = plan(scenario, seeds=inputs["seeds"] or [scenario.seed], settings=inputs["settings"],
                      terrains=args.terrains or None)
     except ScenarioError as error:
-        return _errors(problems + [p.render() for p in error.problems])
+        return report_errors(problems + [p.render() for p in error.problems])
     except SweepError as error:
-        return _errors(list(dict.fromkeys(problems + error.problems)))
+        return report_errors(list(dict.fromkeys(problems + error.problems)))
     if problems:
-        return _errors(problems)
+        return report_errors(problems)
     return _sweep(specs, args, inputs["workers"])
 
 
@@ -127,7 +123,7 @@ def _sweep(specs, args: argparse.Namespace, workers: int | None) -> int:
             if plot_file is not None:
                 outputs.append(plot_file)
         except OSError as error:
-            return _errors([f"error: cannot write {error.filename}: {error.strerror or error}"])
+            return report_errors([f"error: cannot write {error.filename}: {error.strerror or error}"])
         if not args.no_progress and sys.stderr.isatty():
             bar = SweepProgress(sys.stderr, f"{specs[0].name} ")
         try:
@@ -135,7 +131,7 @@ def _sweep(specs, args: argparse.Namespace, workers: int | None) -> int:
         except SweepError as error:
             if bar:
                 bar.close()
-            return _errors(error.problems)
+            return report_errors(error.problems)
         if bar:
             bar.close()
         write_to(rows, results_file)
