@@ -30,7 +30,7 @@ from typing import Any, Generator
 
 from .abcm import TIMEOUT, AgentPort, Performative
 from .bindings import ActionContext, Binding
-from .channels import after, compute, compute_then_after
+from .channels import ComputeThenWait, after, compute, compute_then_after
 from .errors import RuntimeModelError
 from .interpreter import CompiledAgent, InterpreterCosts, Interpreter
 from .mental import MentalState
@@ -122,6 +122,10 @@ class RuntimeAgent:
         charge the interpreter's CPU time."""
         interp, kernel, period, port = self.interp, self.kernel, self.period, self.port
         costs = interp.costs
+        mind = interp.mind
+        beliefs, commitments = mind.beliefs, mind.commitments     # mind.version is their sum
+        fire_rules, update_capabilities = interp.fire_rules, interp.update_capabilities
+        due_commitments = interp.due_commitments
         stages = self.trace_stages and kernel.trace is not None
         start = self.start
         k = 0
@@ -132,7 +136,7 @@ class RuntimeAgent:
             if not waited:
                 yield after(start + k * period)
             self._ticks += 1
-            interp.mind.tick = k
+            mind.tick = k
             trace = kernel.trace
             if trace is not None and (trace_kinds is None or "tick" in trace_kinds):
                 trace.emit("tick", agent=self.name, tick=k)
@@ -153,18 +157,18 @@ class RuntimeAgent:
                 if stages:
                     self._stage("take_messages")
                 interp.take_messages(messages)
-            version = interp.mind.version
+            version = beliefs.version + commitments.version
             if messages or version != idle_version or self._futures:
                 interp.instructions += costs.tick
                 if stages:
                     self._stage("fire_rules")
-                interp.fire_rules()
+                fire_rules()
                 if stages:
                     self._stage("update_capabilities")
-                interp.update_capabilities()
+                update_capabilities()
                 if stages:
                     self._stage("execute")
-                due = interp.due_commitments()
+                due = due_commitments()
                 acted = bool(due)
                 if due and self._actions_idle and not self._queue:
                     due = self._run_instantaneous(due)
@@ -184,18 +188,20 @@ class RuntimeAgent:
                     elif self._actions_idle:
                         self._actions_idle = False
                         yield self._wake.write(None)
-                idle_version = -1 if acted else interp.mind.version
+                idle_version = -1 if acted else beliefs.version + commitments.version
             if self.snapshots and trace is not None:
-                trace.emit("mind", **interp.mind.snapshot())
+                trace.emit("mind", **mind.snapshot())
             next_t = start + (k + 1) * period
             spent, interp.instructions = interp.instructions, 0.0
-            if idle_version == interp.mind.version and self._can_sleep():
+            idle = idle_version == beliefs.version + commitments.version
+            if idle and self._can_sleep():
                 if spent:
                     yield compute(instructions=spent)
                 ended = kernel.now
             elif spent:
-                # charge the tick and wait for the next one in one command
-                ended = yield compute_then_after(next_t, instructions=spent)
+                # charge the tick and wait for the next one in one command (compute_then_after;
+                # spent > 0 here, so built directly)
+                ended = yield ComputeThenWait(0.0, spent, 0.0, next_t)
             else:
                 ended = kernel.now
             waited = ended < next_t and spent > 0 and kernel.now >= next_t
@@ -203,7 +209,7 @@ class RuntimeAgent:
                 self._miss(k, "control")
             # ticks whose time has passed while this one worked are missed, not run late
             k = k + 1 if waited else max(k + 1, int((ended - start) / period + 1 - 1e-9))
-            if not waited and idle_version == interp.mind.version and self._can_sleep():
+            if not waited and idle_version == beliefs.version + commitments.version and self._can_sleep():
                 # Nothing can change before a message arrives: sleep through the idle ticks
                 # (counted, not traced) and wake at the first tick boundary after the arrival.
                 self._sleeping = True
@@ -254,14 +260,21 @@ class RuntimeAgent:
         return the rest for the actions process. Running them here is what the actions process
         would do next (its queue is empty), minus its hand-over; their CPU is charged with the tick."""
         interp = self.interp
+        plain_of = self._plain
         for i, commitment in enumerate(due):
-            plain = self._plain_primitive(commitment.action)
-            if plain is None:
-                return due[i:]
+            action = commitment.action
+            binding = plain_of.get(action) if type(action) is str else None   # the usual case
+            if binding is None:
+                plain = self._plain_primitive(action)
+                if plain is None:
+                    return due[i:]
+                name, binding, args = plain
+            else:
+                name, args = action, ()
             interp.current = commitment
             try:
                 if commitment.status == "active":
-                    self._call_plain(*plain)
+                    self._call_plain(name, binding, args)
             finally:
                 interp.current = None
             interp.settle(commitment)

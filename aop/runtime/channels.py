@@ -100,7 +100,9 @@ class ComputeThenWait(Compute):
     __slots__ = ("time",)
 
     def __init__(self, seconds: float, instructions: float, flops: float, time: float):
-        super().__init__(seconds, instructions, flops)
+        self.seconds = seconds             # Compute's fields, set here (one call per periodic tick)
+        self.instructions = instructions
+        self.flops = flops
         self.time = time
 
 

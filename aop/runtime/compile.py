@@ -142,7 +142,8 @@ def term(node: Any) -> TermFn:
 
 
 def _is_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
+    t = type(x)
+    return t is float or t is int or (t is not bool and isinstance(x, (int, float)))
 
 
 # --------------------------------------------------------------------------------------- patterns

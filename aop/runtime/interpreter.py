@@ -103,6 +103,10 @@ class CompiledAgent:
         # whether a capability can change with the commitments alone (a CMT condition in a rule)
         self.capabilities_read_commitments = any(
             _mentions(r.condition, ast.Commitment) for r in agent.capabilities if r.condition is not None)
+        # no capability rule reads a belief (no condition, no belief reference in its action): the
+        # capability list is the same at every stage 3 (it is still charged per rule evaluated)
+        self.capabilities_static = all(r.condition is None and not _mentions(r.action, ast.BeliefRef)
+                                       for r in agent.capabilities)
         self.commitment_plans: dict[Any, Plan] = {}
 
     @staticmethod
@@ -155,6 +159,7 @@ class Interpreter:
         self._always: set = set()          # actions an unconditional capability rule allows (unless refrained)
         self._cap_version = (-1, -1)       # (beliefs version, commitments version or -1) of the cache
         self._caps_version = (-1, -1)      # the same, for mind.capabilities
+        self._caps_static = None           # the capability list when no capability rule reads a belief
         self._expanding: set = set()
         self._refrains = 0
         self._trace = None
@@ -295,7 +300,7 @@ class Interpreter:
             if self.commitments.find(to, inner, "refrain") is None:
                 self.refrain(inner, to)
             return None
-        existing = self.commitments.find(to, action)
+        existing = self.commitments.find(to, action) if self.commitments.held else None
         if existing is not None:
             if existing.request is None:
                 existing.request = request
@@ -342,21 +347,31 @@ class Interpreter:
 
     def update_capabilities(self) -> None:
         """Stage 3: recompute the capable actions; drop held commitments no longer capable."""
-        mind = self.mind
         version = self._capability_version()
         if self._caps_version != version:
-            caps = []
-            for rule in self.compiled.capabilities:
-                self.instructions += self.costs.capability
-                solutions = ({},) if rule.condition is None else rule.condition({}, self)
-                for env in solutions:
-                    value = _instantiate(rule.action_term, env, self.beliefs)
-                    if value not in caps:
-                        caps.append(value)
-            mind.capabilities = caps
+            compiled = self.compiled
+            if compiled.capabilities_static and self._caps_static is not None:
+                # nothing a capability rule reads can have changed: same list, same charge
+                self.instructions += self.costs.capability * len(compiled.capabilities)
+                self.mind.capabilities = list(self._caps_static)
+            else:
+                caps = []
+                for rule in compiled.capabilities:
+                    self.instructions += self.costs.capability
+                    solutions = ({},) if rule.condition is None else rule.condition({}, self)
+                    for env in solutions:
+                        value = _instantiate(rule.action_term, env, self.beliefs)
+                        if value not in caps:
+                            caps.append(value)
+                self.mind.capabilities = caps
+                if compiled.capabilities_static:
+                    self._caps_static = tuple(caps)
             self._caps_version = version
+        held = self.commitments.held
+        if not held:
+            return
         capable = self.capable
-        lost = [cm for cm in self.commitments.held
+        lost = [cm for cm in held
                 if cm.kind == "do" and cm.status == "pending" and not capable(cm.action)]
         for commitment in lost:
             if commitment.status == "pending":

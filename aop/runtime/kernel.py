@@ -455,6 +455,8 @@ class Kernel:
                                 heappush(heap, (t + sw, next(seq), _GRANT, target, value, target.token))
                             else:
                                 append((target, value))
+                        elif target.priority >= cpu.running.priority:
+                            cpu.queues[target.priority].append((target, value))   # _cpu_wake's queueing case
                         else:
                             cpu_wake(cpu, target, value)
                     elif kind == _GRANT:
@@ -467,8 +469,22 @@ class Kernel:
                                 append((target, value[1]))      # late: go on, keeping the CPU
                             else:
                                 cpu = target.cpu
-                                if cpu.queues[0] or cpu.queues[1]:
-                                    cpu_release(cpu)
+                                queues = cpu.queues
+                                if queues[0] or queues[1]:
+                                    nxt = (queues[0] or queues[1]).popleft()
+                                    if nxt[1].__class__ is _Control or cpu.cost.switch_s <= 0:
+                                        cpu.running = None
+                                        cpu.compute_end = _NEG_INF
+                                        self._cpu_grant(cpu, *nxt)
+                                    else:
+                                        # _cpu_release then _cpu_grant, inlined: the switch, then resume
+                                        proc = nxt[0]
+                                        cpu.running = proc
+                                        cpu.compute_end = _NEG_INF
+                                        cpu.switches += 1
+                                        sw = cpu.cost.switch_s
+                                        cpu.busy_s += sw
+                                        heappush(heap, (t + sw, next(seq), _GRANT, proc, nxt[1], proc.token))
                                 else:
                                     cpu.running = None
                                     cpu.compute_end = _NEG_INF
