@@ -7,7 +7,7 @@ import math
 import numpy as np
 from common import best_time, row
 
-from aop.plants.geometry import MIN_HIT_DISTANCE, cast_rays, direction_from_angle
+from aop.plants.geometry import cast_ray_reference, cast_rays, direction_from_angle
 from aop.plants.terrain import steep
 
 N_VEHICLES = 100
@@ -32,24 +32,8 @@ def setup(n_vehicles: int):
 def loop_cast(origins, directions, segments, max_range) -> list[list[float]]:
     """The anchor: every ray against every segment in plain Python."""
     seg = segments.tolist()
-    out = []
-    for (ox, oz), rays in zip(origins.tolist(), directions.tolist()):
-        row_out = []
-        for dx, dz in rays:
-            best = math.inf
-            for (ax, az), (bx, bz) in seg:
-                ex, ez = bx - ax, bz - az
-                denom = dx * ez - dz * ex
-                if denom == 0.0:
-                    continue
-                wx, wz = ax - ox, az - oz
-                t = (wx * ez - wz * ex) / denom
-                s = (wx * dz - wz * dx) / denom
-                if 0.0 <= s <= 1.0 and MIN_HIT_DISTANCE < t <= max_range and t < best:
-                    best = t
-            row_out.append(best)
-        out.append(row_out)
-    return out
+    return [[cast_ray_reference(origin, ray, seg, max_range) for ray in rays]
+            for origin, rays in zip(origins.tolist(), directions.tolist())]
 
 
 def benchmarks(quick: bool) -> list[dict]:

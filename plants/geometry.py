@@ -19,6 +19,27 @@ CHUNK_ELEMENTS = 1 << 20
 MIN_HIT_DISTANCE = 1e-9
 
 
+def cast_ray_reference(origin: tuple[float, float], direction: tuple[float, float],
+                       segments: list, max_range: float) -> float:
+    """The definition `cast_rays` implements, for one ray in plain Python: the distance to the nearest
+    segment it crosses within `max_range` (inf for none). `segments` is a list of ((ax, az), (bx, bz)).
+    The tests use it as the oracle and the benchmark as its anchor; nothing in a run calls it."""
+    ox, oz = origin
+    dx, dz = direction
+    best = float("inf")
+    for (ax, az), (bx, bz) in segments:
+        ex, ez = bx - ax, bz - az
+        denom = dx * ez - dz * ex
+        if denom == 0.0:
+            continue
+        wx, wz = ax - ox, az - oz
+        t = (wx * ez - wz * ex) / denom
+        s = (wx * dz - wz * dx) / denom
+        if 0.0 <= s <= 1.0 and MIN_HIT_DISTANCE < t <= max_range and t < best:
+            best = t
+    return best
+
+
 def direction_from_angle(angle: np.ndarray | float) -> np.ndarray:
     """Unit direction(s) (x, z) of world angle(s) measured from the downward vertical toward +x.
 

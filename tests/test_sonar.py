@@ -173,24 +173,6 @@ def test_motor_respects_its_rate_limit():
         TransducerMotor(rate_limit_deg_s=0.0)
 
 
-def reference_cast(origin, direction, segments, max_range):
-    """Plain Python: nearest intersection of one ray with each segment."""
-    best = math.inf
-    ox, oz = origin
-    dx, dz = direction
-    for (ax, az), (bx, bz) in segments:
-        ex, ez = bx - ax, bz - az
-        denom = dx * ez - dz * ex
-        if denom == 0.0:
-            continue
-        wx, wz = ax - ox, az - oz
-        t = (wx * ez - wz * ex) / denom
-        s = (wx * dz - wz * dx) / denom
-        if 0.0 <= s <= 1.0 and geometry.MIN_HIT_DISTANCE < t <= max_range:
-            best = min(best, t)
-    return best
-
-
 def test_vectorised_cast_matches_plain_loop_and_chunking(monkeypatch):
     rng = np.random.default_rng(4)
     segments = rng.uniform(0, 40, size=(60, 2, 2))
@@ -198,7 +180,7 @@ def test_vectorised_cast_matches_plain_loop_and_chunking(monkeypatch):
     angles = rng.uniform(0, 2 * np.pi, size=(9, 11))
     directions = geometry.direction_from_angle(angles)
     got = geometry.cast_rays(origins, directions, segments, 25.0)
-    want = np.array([[reference_cast(origins[v], directions[v, r], segments, 25.0) for r in range(11)]
+    want = np.array([[geometry.cast_ray_reference(origins[v], directions[v, r], segments.tolist(), 25.0) for r in range(11)]
                      for v in range(9)])
     assert np.allclose(got, want)
     assert np.isfinite(got).any() and np.isinf(got).any()
