@@ -19,6 +19,7 @@ import math
 import sys
 from pathlib import Path
 
+from aop import system_cli
 from aop.cli import report_errors
 
 EXIT_OK = 0
@@ -69,6 +70,7 @@ def register(subparsers) -> None:
     parser.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording (docs/recording.md)")
     parser.add_argument("--spawn", action="store_true", help="open the rerun viewer on the recording")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    system_cli.add_arguments(parser)   # FILE.aop... | SYSTEM.toml: any agent system (docs/systems.md)
     parser.set_defaults(func=run_command)
 
 
@@ -93,6 +95,8 @@ def run_command(args: argparse.Namespace) -> int:
     from aop.scenario import ScenarioError, bundled_names, load
     from aop.scenario.build import RunInputError
 
+    if system_cli.wants_system_run(args):
+        return system_cli.run_system_command(args)
     if args.list:
         for name in bundled_names():
             print(name)

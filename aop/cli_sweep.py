@@ -92,6 +92,9 @@ def sweep_command(args: argparse.Namespace) -> int:
     from aop.scenario import ScenarioError, load
     from aop.sweep.plan import SweepError, plan
 
+    from aop.system_cli import not_a_vehicle_scenario
+    if (wrong := not_a_vehicle_scenario(args.scenario, "sweep")) is not None:
+        return report_errors([wrong])
     inputs, problems = parse_arguments(args)
     try:   # the flags' problems and the plan's are reported together
         scenario = load(args.scenario)
