@@ -118,7 +118,7 @@ def _problems(args: argparse.Namespace) -> list[str]:
         problems.append("error: give the agent programs (FILE.aop...) or a system scenario (SYSTEM.toml)")
     tomls = [f for f in files if not f.endswith(".aop")]
     if tomls and (len(files) > 1):
-        problems.append(f"error: give one system scenario TOML, or .aop files, not {' and '.join(files)}"
+        problems.append(f"error: give one system scenario TOML or .aop files, not both ({', '.join(files)})"
                         if len(tomls) < len(files) else "error: give one scenario TOML at a time")
     for f in files:
         if not Path(f).is_file():

@@ -200,6 +200,12 @@ def build_system(scenario: SystemScenario, trace: Any = None) -> BuiltAgentSyste
         budget = placed.cpu_budget if placed is not None else None
         agent.cpu_budget_s = budget if budget is not None else DEFAULT_CPU_BUDGET_PERIODS * agent.period
     _spawn_bench(scenario, system)
+
+    def end_of_run():
+        """A timer at the duration: the clock reaches it even when every agent sleeps, so the
+        counters (ticks slept through included) and the utilisations cover the whole run."""
+        yield after(scenario.duration)
+    kernel.spawn(end_of_run(), "end-of-run")
     return BuiltAgentSystem(scenario, kernel, system, placement)
 
 
@@ -274,15 +280,12 @@ def _run_kernel(built: BuiltAgentSystem, progress, wall_start: float) -> None:
             raise SimulationDeadlock(f"the simulation deadlocked: {partial}", partial)
         if progress is not None:
             progress(t, duration, time.perf_counter() - wall_start)
-        if result.reason is StopReason.IDLE:
-            break         # nothing left to do: no timer, no message, every agent asleep
 
 
 def summarize_system(built: BuiltAgentSystem, trace: CountingTrace, wall_time_s: float) -> dict[str, Any]:
     """The summary of a finished system run (docs/systems.md lists the keys)."""
     scenario, system, kernel = built.scenario, built.system, built.kernel
-    # an idle system has nothing left to do: the run covers the whole duration all the same
-    sim_time = max(kernel.now, scenario.duration)
+    sim_time = kernel.now
     counters = system.counters()
     agents: dict[str, Any] = {}
     totals = dict.fromkeys(COMMITMENT_EVENTS.values(), 0)

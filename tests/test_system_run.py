@@ -1,0 +1,249 @@
+"""`aop run` for any agent system: the system scenario, the test bench, the summary, bad input."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from aop.cli import main
+from aop.scenario.system_schema import load_system, message_content, parse_system, parse_time
+from aop.scenario.validation import ScenarioError
+from aop.system_run import COMMITMENT_EVENTS, SYSTEM_SUMMARY_KEYS, run_system
+
+ROOT = Path(__file__).resolve().parents[1]
+SHOP = ROOT / "examples" / "shop"
+INTERP = ROOT / "examples" / "interp"
+
+
+def run(capsys, *argv):
+    status = main(["run", *argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def sends(events, **match):
+    return [e for e in events if e["kind"] == "send" and all(e["msg"][k] == v for k, v in match.items())]
+
+
+# --------------------------------------------------------------------------------- the shop example
+
+@pytest.fixture(scope="module")
+def shop():
+    return run_system(load_system(SHOP / "shop.toml"), keep_trace=True)
+
+
+def test_shop_summary_has_the_documented_keys_and_counts_match_the_trace(shop):
+    summary, events = shop.summary, shop.trace.events
+    assert tuple(summary) == SYSTEM_SUMMARY_KEYS
+    assert summary["kind"] == "system" and summary["scenario"] == "shop" and summary["sim_time_s"] == 20.0
+    counted = Counter((e["agent"], COMMITMENT_EVENTS[e["kind"]]) for e in events if e["kind"] in COMMITMENT_EVENTS)
+    for name, agent in summary["agents"].items():
+        assert agent["commitments"] == {what: counted[(name, what)] for what in COMMITMENT_EVENTS.values()}
+    assert summary["commitments"]["made"] == sum(a["commitments"]["made"] for a in summary["agents"].values())
+    assert summary["commitments"]["done"] == 10 and summary["commitments"]["made"] == 10
+    assert summary["messages"] == len(sends(events)) == 15
+    assert summary["injected"] == 3 and summary["external"] == {"user": {"sent": 3, "received": 2}}
+    assert summary["agents"]["customer"]["transputer"] == "t0"
+    assert set(summary["cpu_utilisation"]) == {"t0", "t1"} and set(summary["link_utilisation"]) == {"t0->t1", "t1->t0"}
+    assert all(0 < u < 1 for u in summary["cpu_utilisation"].values())
+
+
+def test_shop_injections_arrive_at_their_times_and_are_answered(shop):
+    events = shop.trace.events
+    [request] = sends(events, **{"from": "user", "performative": "REQUEST"})
+    assert request["t"] == 5.0 and request["msg"]["to"] == "shopkeeper" and request["msg"]["content"] == ["sell", "cake"]
+    # the shopkeeper's rule answers whoever asked: the quote and the delivery go to the outside port
+    replies = sends(events, **{"from": "shopkeeper", "to": "user"})
+    assert [r["msg"]["content"] for r in replies] == [[["price", "cake"], 12.0], [["delivered", "cake"], True]]
+    # the customer told at 10 s that it wants cake finds it too dear and withdraws the request
+    [unrequest] = sends(events, **{"from": "customer", "performative": "UNREQUEST"})
+    assert unrequest["t"] > 10.0 and unrequest["msg"]["content"] == ["sell", "cake"]
+    assert sends(events, **{"from": "shopkeeper", "to": "customer"})[-1]["msg"]["content"] == [["cancelled", "cake"], True]
+
+
+def test_shop_runs_with_one_command_and_writes_outputs(capsys, tmp_path):
+    trace, summary = tmp_path / "t.jsonl", tmp_path / "s.json"
+    status, out, err = run(capsys, str(SHOP / "shop.toml"), "--trace", str(trace), "--summary", str(summary))
+    assert status == 0 and err == ""
+    assert "shopkeeper" in out and "made 6" in out and "user" in out
+    written = json.loads(summary.read_text())
+    assert written["trace_sha256"] == hashlib.sha256(trace.read_bytes()).hexdigest()
+
+
+def test_same_seed_same_trace(shop):
+    again = run_system(load_system(SHOP / "shop.toml"))
+    assert again.summary["trace_sha256"] == shop.summary["trace_sha256"]
+
+
+def test_bare_programs_run_one_transputer_each_in_a_chain(capsys, tmp_path):
+    summary = tmp_path / "s.json"
+    status, out, err = run(capsys, str(SHOP / "customer.aop"), str(SHOP / "shopkeeper.aop"),
+                           "--duration", "5", "--summary", str(summary))
+    assert status == 0, err
+    written = json.loads(summary.read_text())
+    assert written["sim_time_s"] == 5.0 and written["injected"] == 0
+    assert {n: a["transputer"] for n, a in written["agents"].items()} == {"customer": "t0", "shopkeeper": "t1"}
+    assert written["agents"]["customer"]["commitments"]["done"] == 2      # order(bread), then pay
+
+
+# ------------------------------------------------------------------------- the interpreter example
+
+def _run_printer_module():
+    spec = importlib.util.spec_from_file_location("run_printer_under_test", INTERP / "run_printer.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_printer_toml_runs_the_same_system_as_the_python_script(capsys):
+    result = run_system(load_system(INTERP / "printer.toml"))
+    system, _ = _run_printer_module().build()
+    system.run(until=1.5)
+    assert result.summary["messages"] == system.messages
+    for name, counts in system.counters().items():
+        agent = result.summary["agents"][name]
+        assert {k: agent[k] for k in counts} == counts
+    assert result.summary["agents"]["printer"]["commitments"]["dropped"] == 1     # the UNREQUEST
+    assert result.system["printer"].mind.belief("printed") == system["printer"].mind.belief("printed") == 2
+
+
+def test_printer_bindings_from_the_command_line(capsys):
+    status, out, err = run(capsys, str(INTERP / "client.aop"), str(INTERP / "printer.aop"), "--duration", "1.5",
+                           "--bindings", str(INTERP / "client.py"), "--bindings", str(INTERP / "printer.py"))
+    assert status == 0, err
+    assert "dropped 1" in out
+
+
+# ------------------------------------------------------------------------------------ file format
+
+def test_times_take_units():
+    assert parse_time("500 ms") == 0.5 and parse_time("2 min") == 120.0 and parse_time("1 h") == 3600.0
+    assert parse_time(3) == 3.0 and parse_time("1.5s") == 1.5
+    assert parse_time(True) is None and parse_time("3 parsecs") is None and parse_time(float("nan")) is None
+
+
+def test_injected_content_is_read_by_the_language():
+    assert message_content("REQUEST", "sell(bread)") == ("sell", "bread")
+    assert message_content("REQUEST", "check.data&go(1, \"x\", true)") == ("check.data&go", 1.0, "x", True)
+    assert message_content("INFORM", "price(bread)", 2.5) == (("price", "bread"), 2.5)
+    assert message_content("INFORM", "wants", "cake") == ("wants", "cake")
+    assert message_content("INFORM", "open") == ("open", True)
+    assert message_content("REQUEST", "INFORM(user, price(bread))") == ("INFORM", "user", ("price", "bread"))
+    for act, bad in (("REQUEST", "sell(?x)"), ("REQUEST", "sell(bread"), ("INFORM", "B")):
+        with pytest.raises(ValueError):
+            message_content(act, bad)
+
+
+MINIMAL = """kind = "system"
+duration = "5 s"
+programs = ["{shop}/customer.aop", "{shop}/shopkeeper.aop"]
+"""
+
+
+def test_minimal_system_file_takes_defaults(tmp_path):
+    path = tmp_path / "mini.toml"
+    path.write_text(MINIMAL.format(shop=SHOP))
+    scenario = load_system(path)
+    assert scenario.name == "mini" and scenario.duration == 5.0 and scenario.network is None
+    assert scenario.senders() == [] and scenario.choice == "first"
+
+
+# --------------------------------------------------------------------------------------- bad input
+
+BAD_FILES = [
+    ('dration = "5 s"\n', 4, "did you mean 'duration'"),
+    ('[[inject]]\nat = "1 s"\nto = "shopkeeper"\nact = "REQUEST"\ncontent = "sell(bread"\n', 8, "cannot read"),
+    ('[[inject]]\nat = "1 s"\nto = "shopkeper"\nact = "REQUEST"\ncontent = "sell(bread)"\n', 6, "did you mean 'shopkeeper'"),
+    ('[[inject]]\nat = "1 s"\nto = "shopkeeper"\nact = "ASK"\ncontent = "sell(bread)"\n', 7, "unknown speech act"),
+    ('[[inject]]\nat = "1 s"\nto = "shopkeeper"\nact = "REQUEST"\ncontent = "sell(bread)"\nvalue = 3\n', 9,
+     "a value goes with an INFORM"),
+    ('[[inject]]\nat = "9 parsecs"\nto = "shopkeeper"\nact = "REQUEST"\ncontent = "sell(bread)"\n', 5, "expected a time"),
+    ('[[inject]]\nat = "1 min"\nto = "shopkeeper"\nact = "REQUEST"\ncontent = "sell(bread)"\n', 5, "after the end"),
+    ('[inject]\nat = 1\n', 4, "[[inject]]"),
+    ('[agents.customer]\ntransputer = "t0"\n', 5, "needs a [network]"),
+    ('[agents.customer]\ntransputer = "t9"\n[agents.shopkeeper]\ntransputer = "t0"\n'
+     '[network]\nprocessors = { t0 = {} }\n', 5, "unknown processor 't9'"),
+    ('[agents.customer]\ntransputer = "t0"\n[network]\nprocessors = { t0 = {} }\n', 6, "'shopkeeper' is not placed"),
+    ('[agents.custmer]\n', 4, "no program defines agent 'custmer'"),
+    ('bindings = ["nothere.py"]\n', 4, "no such file"),
+    ('this is not toml\n', 4, "invalid TOML"),
+]
+
+
+@pytest.mark.parametrize("extra,line,message", BAD_FILES)
+def test_bad_system_file_is_one_located_error(capsys, tmp_path, extra, line, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(MINIMAL.format(shop=SHOP) + extra)
+    summary = tmp_path / "s.json"
+    status, out, err = run(capsys, str(path), "--summary", str(summary))
+    assert status == 2 and out == "" and "Traceback" not in err
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"{path}:{line}: error:") and message in lines[0], lines[0]
+    assert not summary.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".s.json")]
+
+
+def _bindings_file(tmp_path, body: str) -> Path:
+    path = tmp_path / "b.py"
+    path.write_text(body)
+    return path
+
+
+@pytest.mark.parametrize("body,message", [
+    ("def broken(:\n", "b.py:1"),
+    ("raise RuntimeError('no printer attached')\n", "RuntimeError: no printer attached"),
+    ("x = 1\n", "holds no Actions registry"),
+    ("from aop.runtime.bindings import Actions\nactions = Actions('printr')\n", "did you mean 'printer'"),
+])
+def test_bad_bindings_are_errors_without_traceback(capsys, tmp_path, body, message):
+    path = _bindings_file(tmp_path, body)
+    status, out, err = run(capsys, str(INTERP / "client.aop"), str(INTERP / "printer.aop"),
+                           "--bindings", str(INTERP / "client.py"), "--bindings", str(path))
+    assert status == 2 and out == "" and "Traceback" not in err
+    assert err.startswith("error: ") and message in err, err
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["{interp}/client.aop", "{interp}/printer.aop"], "no bindings module binds"),
+    (["{shop}/customer.aop", "{shop}/shop.toml"], "not both"),
+    (["{shop}/nothere.aop"], "no such file"),
+    (["{shop}/shop.toml", "--terrain", "bed.csv"], "--terrain applies to vehicle scenarios"),
+    (["{shop}/shop.toml", "--bindings", "not a module"], "expected a dotted Python module name"),
+    (["{shop}/shop.toml", "--bindings", "aop.agents.pilot"], "names no agent of the system"),
+    (["{shop}/customer.aop"], "'shopkeeper'"),
+])
+def test_bad_command_lines(capsys, argv, message):
+    status, out, err = run(capsys, *[a.format(shop=SHOP, interp=INTERP) for a in argv])
+    assert status == 2 and out == "" and "Traceback" not in err
+    assert all(line.startswith("error: ") or ": error: " in line for line in err.splitlines() if line.strip())
+    assert message in err, err
+
+
+def test_program_errors_are_located_diagnostics(capsys, tmp_path):
+    bad = tmp_path / "bad.aop"
+    bad.write_text("agent a period 1 s\nrules:\n    COMMIT(true, B(x), (a, nothing.here))\n")
+    status, _, err = run(capsys, str(bad))
+    assert status == 2 and "Traceback" not in err
+    assert err.startswith(f"{bad}:3:") and ": error: " in err
+
+
+def test_system_file_errors_when_loaded_from_python(tmp_path):
+    with pytest.raises(ScenarioError) as raised:
+        parse_system('kind = "system"\nduration = 0\n', tmp_path / "x.toml")
+    rendered = [p.render() for p in raised.value.problems]
+    assert any("duration: must be greater than 0 s" in r for r in rendered)
+    assert any("programs: missing required key" in r for r in rendered)
+
+
+@pytest.mark.parametrize("target,message", [("customer.aop", "is an agent program"),
+                                            ("shop.toml", "is a system scenario")])
+def test_sweep_names_what_to_run_instead(capsys, tmp_path, target, message):
+    status = main(["sweep", str(SHOP / target), "--seeds", "1", "--out", str(tmp_path / "r.csv")])
+    _, err = capsys.readouterr()
+    assert status == 2 and message in err and f"aop run {SHOP / target}" in err
+    assert not (tmp_path / "r.csv").exists()
