@@ -247,3 +247,29 @@ def test_sweep_names_what_to_run_instead(capsys, tmp_path, target, message):
     _, err = capsys.readouterr()
     assert status == 2 and message in err and f"aop run {SHOP / target}" in err
     assert not (tmp_path / "r.csv").exists()
+
+
+# -------------------------------------------------------------------------------------------- docs
+
+DOC = ROOT / "docs" / "systems.md"
+
+
+def test_the_documented_system_file_is_valid_and_runs():
+    import re
+    [block] = re.findall(r"```toml\n(.*?)```", DOC.read_text(), flags=re.S)
+    scenario = parse_system(block, SHOP / "documented.toml")
+    result = run_system(scenario)
+    assert result.summary["external"]["user"] == {"sent": 2, "received": 2}
+
+
+def test_every_key_of_the_system_file_and_of_the_summary_is_documented():
+    import re
+    from aop.scenario.system_schema import Injection, SystemAgent, SystemScenario
+    from aop.scenario.validation import toml_fields
+    text = DOC.read_text()
+    for cls in (SystemScenario, SystemAgent, Injection):
+        for f in toml_fields(cls):
+            assert f"| `{f.name}` |" in text, f"{cls.__name__}.{f.name} is not in docs/systems.md"
+    rows = re.findall(r"^\| (`[a-z_0-9]+`(?:, `[a-z_0-9]+`)*) \|", text, flags=re.M)
+    documented = {key.strip("`") for row in rows for key in row.split(", ")}
+    assert set(SYSTEM_SUMMARY_KEYS) <= documented
