@@ -94,7 +94,8 @@ class CommitmentAt:
         refrain = "REFRAIN " if self.kind == "refrain" else ""
         due = f", due t={self.due:g}" if isinstance(self.due, (int, float)) else ""
         flags = ", standing" if self.standing else ""
-        return f"OBL({self.to}, {refrain}{show(self.action)})  [#{self.id}, made t={self.made:g}{due}{flags}]"
+        more = "".join(f", {k}={show(v)}" for k, v in sorted(self.extra.items()))
+        return f"OBL({self.to}, {refrain}{show(self.action)})  [#{self.id}, made t={self.made:g}{due}{flags}{more}]"
 
 
 @dataclass(frozen=True)

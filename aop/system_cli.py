@@ -27,7 +27,9 @@ VEHICLE_ONLY_FLAGS = ("terrain", "fault", "rerun", "spawn", "list")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags `aop run` takes for agent systems (besides --seed, --duration, --trace, --summary)."""
-    parser.add_argument("more_files", nargs="*", metavar="FILE.aop", help=argparse.SUPPRESS)
+    parser.add_argument("more_files", nargs="*", metavar="FILE.aop",
+                        help="an agent system instead: SCENARIO is then a .aop program (with these "
+                             "others) or a system TOML (kind = \"system\"); docs/systems.md")
     parser.add_argument("--bindings", action="append", metavar="MODULE_OR_FILE.py",
                         help="agent systems: a Python module or .py file binding primitive actions "
                              "(repeatable). Its code runs: name only code you trust")

@@ -124,3 +124,25 @@ def test_cli_bad_trace_files(capsys, tmp_path):
     assert "cannot read the trace" in capsys.readouterr().err
     with pytest.raises(InspectError):
         mind_at([], "a", 1.0)
+
+
+def test_due_times_and_unknown_fields_of_the_trace_are_kept():
+    events = [
+        {"t": 0.0, "seq": 0, "kind": "belief", "agent": "a", "fact": ["departs", "f1"], "value": 36000.0,
+         "source": "initial", "at": 3600.0, "about": "flight"},
+        {"t": 1.0, "seq": 1, "kind": "commit", "agent": "a", "id": 1, "to": "b", "action": ["board", "f1"],
+         "standing": False, "commitment_kind": "do", "due": 32400.0, "reason": "asked"},
+        {"t": 2.0, "seq": 2, "kind": "commit", "agent": "a", "id": 2, "to": "b", "action": "greet",
+         "standing": False, "commitment_kind": "do"},
+        {"t": 3.0, "seq": 3, "kind": "failed", "agent": "a", "id": 2, "to": "b", "action": "greet",
+         "why": "step greet could not run"},
+    ]
+    mind = mind_at(events, "a", 5.0)
+    [held] = mind.commitments
+    assert held.due == 32400.0 and held.extra == {"reason": "asked"}
+    assert "due t=32400" in mind.text() and "reason=asked" in mind.text()
+    [belief] = mind.beliefs
+    assert belief.at == 3600.0 and belief.extra == {"about": "flight"} and "at 3600.0" in mind.text()
+    assert [(e.id, e.status) for e in mind.ended] == [(2, "failed")]
+    assert mind.belief(("departs", "f1")) == 36000.0 and mind.committed(("board", "f1")) is held
+    assert mind_at(events, "a", 2.5).committed("greet") is not None

@@ -273,3 +273,62 @@ def test_every_key_of_the_system_file_and_of_the_summary_is_documented():
     rows = re.findall(r"^\| (`[a-z_0-9]+`(?:, `[a-z_0-9]+`)*) \|", text, flags=re.M)
     documented = {key.strip("`") for row in rows for key in row.split(", ")}
     assert set(SYSTEM_SUMMARY_KEYS) <= documented
+
+
+# ------------------------------------------------------------------ other acts, express, failures
+
+BENCH = MINIMAL.replace('duration = "5 s"', 'duration = "10 s"') + """
+[[inject]]
+at = "2 s"
+to = "shopkeeper"
+act = "REFRAIN"
+content = "INFORM(user, price(cake))"
+
+[[inject]]
+at = "4 s"
+to = "shopkeeper"
+act = "REQUEST"
+content = "sell(cake)"
+express = true
+"""
+
+
+def test_a_refrain_from_outside_makes_the_request_refused(tmp_path):
+    path = tmp_path / "bench.toml"
+    path.write_text(BENCH.format(shop=SHOP))
+    result = run_system(load_system(path), keep_trace=True)
+    events = result.trace.events
+    [refrain, request] = sends(events, **{"from": "user"})
+    assert refrain["msg"]["performative"] == "REFRAIN" and request["msg"]["express"] is True
+    refused = [e for e in events if e["kind"] == "refuse" and e["agent"] == "shopkeeper"]
+    assert [e["action"] for e in refused] == [["INFORM", "user", ["price", "cake"]]]
+    assert result.summary["agents"]["shopkeeper"]["commitments"]["refused"] == 1
+    assert result.summary["external"]["user"]["received"] == 0
+
+
+RUNAWAY_AOP = """agent spinner period 1 s
+capabilities:
+    CAN(spin)
+rules:
+    COMMIT(true, true, (spinner, spin))
+action spin()
+"""
+
+RUNAWAY_PY = """from aop.runtime.bindings import Actions
+actions = Actions("spinner")
+
+@actions.primitive("spin")
+def spin(ctx):
+    while True:
+        yield ctx.compute(seconds=1.0)
+"""
+
+
+def test_a_runaway_action_is_exit_4_and_leaves_no_output(capsys, tmp_path):
+    (tmp_path / "spinner.aop").write_text(RUNAWAY_AOP)
+    (tmp_path / "spinner.py").write_text(RUNAWAY_PY)
+    summary = tmp_path / "s.json"
+    status, out, err = run(capsys, str(tmp_path / "spinner.aop"), "--bindings", str(tmp_path / "spinner.py"),
+                           "--duration", "60", "--summary", str(summary))
+    assert status == 4 and out == "" and "runaway agent" in err and "spinner" in err
+    assert "no output file was written" in err and not summary.exists()
