@@ -47,11 +47,13 @@ def wants_system_run(args: argparse.Namespace) -> bool:
     from aop.scenario.system_schema import is_system_scenario
 
     files = _files(args)
-    if not files:
-        return bool(getattr(args, "bindings", None))
-    if len(files) > 1 or any(f.endswith(".aop") for f in files):
-        return True
-    return Path(files[0]).is_file() and is_system_scenario(files[0])
+    if _system_flags(args) or len(files) > 1 or any(f.endswith(".aop") for f in files):
+        return True       # (system flags with a vehicle scenario: run_system_command says so)
+    return bool(files) and Path(files[0]).is_file() and is_system_scenario(files[0])
+
+
+def _system_flags(args: argparse.Namespace) -> list[str]:
+    return [flag for flag in ("bindings", "minds") if getattr(args, flag, None)]
 
 
 def not_a_vehicle_scenario(path: str, command: str) -> str | None:
@@ -109,6 +111,7 @@ def _bindings(values: list[str] | None) -> tuple[list, list[str]]:
 
 def _problems(args: argparse.Namespace) -> list[str]:
     from aop.cli_run import _output_problems
+    from aop.scenario.system_schema import is_system_scenario
 
     problems = []
     for flag in VEHICLE_ONLY_FLAGS:
@@ -118,6 +121,11 @@ def _problems(args: argparse.Namespace) -> list[str]:
     files = _files(args)
     if not files:
         problems.append("error: give the agent programs (FILE.aop...) or a system scenario (SYSTEM.toml)")
+    elif len(files) == 1 and not files[0].endswith(".aop") and not (
+            Path(files[0]).is_file() and is_system_scenario(files[0])):
+        flags = " and ".join(f"--{flag}" for flag in _system_flags(args))
+        return [f"error: {flags} apply to agent systems; {files[0]} is not a system scenario "
+                f"(kind = \"system\") nor a .aop program"]
     tomls = [f for f in files if not f.endswith(".aop")]
     if tomls and (len(files) > 1):
         problems.append(f"error: give one system scenario TOML or .aop files, not both ({', '.join(files)})"

@@ -216,6 +216,8 @@ def test_bad_bindings_are_errors_without_traceback(capsys, tmp_path, body, messa
     (["{shop}/shop.toml", "--bindings", "not a module"], "expected a dotted Python module name"),
     (["{shop}/shop.toml", "--bindings", "aop.agents.pilot"], "names no agent of the system"),
     (["{shop}/customer.aop"], "'shopkeeper'"),
+    (["sim-smooth-pursuit", "--bindings", "x.py"], "--bindings apply to agent systems"),
+    (["sim-smooth-pursuit", "--minds"], "--minds apply to agent systems"),
 ])
 def test_bad_command_lines(capsys, argv, message):
     status, out, err = run(capsys, *[a.format(shop=SHOP, interp=INTERP) for a in argv])
