@@ -1,7 +1,7 @@
 """`aop sweep SCENARIO`: many runs of a scenario — settings × seeds × terrains — one row each.
 
-    aop sweep SCENARIO --seeds A-B [--set KEY=V1,V2,...]... [--terrain CSV]...
-              [--executor local|dask] [--scheduler ADDRESS] [--workers N]
+    aop sweep SCENARIO --seeds A-B [--set KEY=V1,V2,...]... [--terrain CSV|GLOB|corpus:PATTERN...]...
+              [--duration S|course] [--executor local|dask] [--scheduler ADDRESS] [--workers N]
               --out RESULTS.csv|.parquet [--no-progress] [--table] [--plot OUT.png]
 
 Exit status 0 when the sweep finished (failed runs are rows of the results, with their error), 2 for
@@ -12,6 +12,7 @@ output file —, 130 when interrupted (Ctrl-C). docs/sweeps.md describes the row
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -34,8 +35,12 @@ def register(subparsers) -> None:
     parser.add_argument("--seeds", required=True, metavar="A-B", help="the seeds A to B inclusive (or one seed N)")
     parser.add_argument("--set", action="append", default=[], dest="settings", metavar="KEY=V1,V2,...",
                         help="a scenario key and the values to sweep (TOML values; repeat for a product)")
-    parser.add_argument("--terrain", action="append", default=[], dest="terrains", metavar="CSV",
-                        help="a terrain CSV to run on (header x,depth); repeat for several")
+    parser.add_argument("--terrain", action="append", nargs="+", default=[], dest="terrains",
+                        metavar="CSV", help="terrain CSVs to run on (header x,depth): files, glob patterns "
+                                            "('beds/*.csv') or corpus:vehicle, corpus:tank, "
+                                            "corpus:vehicle/steep-* (the bundled corpus)")
+    parser.add_argument("--duration", metavar="S|course",
+                        help="simulated seconds of every run (the scenario's duration_s), or 'course'")
     parser.add_argument("--executor", default="local", metavar="local|dask",
                         help="local: a process pool on this machine (default); dask: a Dask cluster")
     parser.add_argument("--scheduler", metavar="ADDRESS",
@@ -74,6 +79,14 @@ def parse_arguments(args: argparse.Namespace) -> tuple[dict, list[str]]:
             inputs["workers"] = int(args.workers, 10)
         except ValueError:
             inputs["workers"] = args.workers   # check_executor reports it
+    inputs["duration"] = None
+    if args.duration is not None:
+        inputs["duration"] = parse_duration(args.duration)
+        if inputs["duration"] is None:
+            problems.append(f"error: --duration: expected a positive number of seconds or 'course', "
+                            f"got {args.duration!r}")
+        if "duration_s" in inputs["settings"]:
+            problems.append("error: --duration and --set duration_s: give one of them")
     problems.extend(check_executor(args.executor, args.scheduler, inputs["workers"]))
     problems.extend(check_output_path(args.out))
     if args.plot is not None:
@@ -87,6 +100,18 @@ def parse_arguments(args: argparse.Namespace) -> tuple[dict, list[str]]:
     return inputs, problems
 
 
+def parse_duration(text: str) -> float | str | None:
+    """`--duration`'s value: a positive finite number of seconds, or "course" (run until the course
+    is flown; the scenario validates it); None when it is neither."""
+    if text.strip() == "course":
+        return "course"
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) and value > 0 else None
+
+
 def sweep_command(args: argparse.Namespace) -> int:
     """Run `aop sweep` with parsed `args`; returns the exit status."""
     from aop.scenario import ScenarioError, load
@@ -95,8 +120,11 @@ def sweep_command(args: argparse.Namespace) -> int:
     inputs, problems = parse_arguments(args)
     try:   # the flags' problems and the plan's are reported together
         scenario = load(args.scenario)
+        if inputs["duration"] is not None:
+            scenario = scenario.with_overrides({"duration_s": inputs["duration"]})
+        terrains = [name for group in args.terrains for name in group]
         specs = plan(scenario, seeds=inputs["seeds"] or [scenario.seed], settings=inputs["settings"],
-                     terrains=args.terrains or None)
+                     terrains=terrains or None)
     except ScenarioError as error:
         return report_errors(problems + [p.render() for p in error.problems])
     except SweepError as error:

@@ -13,6 +13,7 @@ machine's installation of the package.
 
 from __future__ import annotations
 
+import glob
 import itertools
 import math
 import re
@@ -54,7 +55,8 @@ class RunSpec:
     installation of the package holds); `base` the overrides that turn the file into the scenario the
     plan was given (empty unless it was already overridden); `settings` the swept values, `seed` the
     root seed, `terrain` the terrain CSV as the user named it (None: the scenario's own terrain) and
-    `terrain_path` that file's absolute path; `name` the scenario's name (for the rows of runs that
+    `terrain_path` that file's absolute path (a corpus terrain, `corpus:SCALE/KIND-SEED`, is
+    looked up again where the run is loaded); `name` the scenario's name (for the rows of runs that
     fail before they have a summary).
     """
 
@@ -69,11 +71,18 @@ class RunSpec:
     name: str = field(default="")
 
     def overrides(self) -> dict[str, Any]:
-        """The dotted overrides of this run, in the order they apply: base, settings, seed, terrain."""
+        """The dotted overrides of this run, in the order they apply: base, settings, seed, terrain.
+
+        A corpus terrain (`corpus:SCALE/KIND-SEED`) is found in this process's installation of the
+        package, so a worker on another machine needs no shared file for it."""
+        from aop.scenario import corpus
+
         out: dict[str, Any] = dict(self.base)
         out.update(self.settings)
         out["seed"] = self.seed
-        if self.terrain_path is not None:
+        if self.terrain is not None and corpus.is_reference(self.terrain):
+            out["terrain.csv"] = str(corpus.resolve(self.terrain))
+        elif self.terrain_path is not None:
             out["terrain.csv"] = self.terrain_path
         return out
 
@@ -134,7 +143,8 @@ def plan(scenario: Scenario | str | Path, *, seeds: Iterable[int],
          terrains: Sequence[str | Path | None] | None = None) -> list[RunSpec]:
     """The runs of a sweep: every combination of the `settings` values (in key order, the last key
     varying fastest) × `seeds` × `terrains` (None or empty: the scenario's own terrain), settings
-    outermost and terrains innermost.
+    outermost and terrains innermost. A terrain is a CSV path, a glob pattern (its matches, sorted)
+    or a corpus reference such as `corpus:vehicle` or `corpus:tank/tank_walls-*` (its profiles).
 
     `scenario` is a Scenario (from a file or bundled; possibly already overridden) or a bundled name
     or file path. Every run's overrides are validated with `Scenario.with_overrides` and every
@@ -151,6 +161,12 @@ def plan(scenario: Scenario | str | Path, *, seeds: Iterable[int],
     seed_list = _seeds(seeds, problems)
     grid = _settings_grid(settings or {}, problems)
     terrain_list = _terrains(terrains, problems)
+    if any(path is not None for _, path in terrain_list):
+        for key in settings or {}:
+            if key.split(".")[0] == "terrain" and key not in RESERVED_SETTINGS:
+                problems.append(f"error: --set {key}: does not apply with --terrain (a terrain CSV has no "
+                                "generator, seed or parameters); sweep terrain.seed on the scenario's own "
+                                "generated terrain, or give more --terrain files")
     runs = max(len(grid), 1) * max(len(seed_list), 1) * max(len(terrain_list), 1)
     if runs > MAX_RUNS:
         raise SweepError(problems + [f"error: the sweep has {runs} runs (settings x seeds x terrains); "
@@ -242,24 +258,53 @@ def _settings_grid(settings: Mapping[str, Sequence[Any]], problems: list[str]) -
     return [dict(zip(good, combo)) for combo in itertools.product(*good.values())]
 
 
+def expand_terrains(terrains: Sequence[str | Path | None]) -> tuple[list[str | Path | None], list[str]]:
+    """The single terrains that `terrains` names, in order, and the problems: a `corpus:PATTERN`
+    (aop.scenario.corpus) becomes one `corpus:SCALE/KIND-SEED` per profile, a name holding `*`, `?`
+    or `[` (that is no existing file) the files it matches, sorted; anything else stays as it is."""
+    from aop.scenario import corpus
+
+    out: list[str | Path | None] = []
+    problems: list[str] = []
+    for terrain in terrains:
+        text = None if terrain is None else str(terrain)
+        if text is not None and corpus.is_reference(text):
+            try:
+                out.extend(corpus.expand(text))
+            except corpus.CorpusError as error:
+                problems.append(f"error: --terrain {error}")
+        elif text is not None and glob.has_magic(text) and not Path(text).exists():
+            matches = sorted(glob.glob(text))
+            if not matches:
+                problems.append(f"error: --terrain {text}: the pattern matches no file")
+            out.extend(matches)
+        else:
+            out.append(terrain)
+    return out, problems
+
+
 def _terrains(terrains: Sequence[str | Path | None] | None,
               problems: list[str]) -> list[tuple[str | None, str | None]]:
-    """(as named, absolute path) for each terrain; each CSV is read now, so a bad file stops the
-    sweep before it starts."""
+    """(as named, absolute path) for each terrain, patterns and corpus references expanded; each
+    CSV is read now, so a bad file stops the sweep before it starts."""
     from aop.plants.errors import InputError
     from aop.plants.terrain import Terrain
+    from aop.scenario import corpus
 
     if not terrains:
         return [(None, None)]
+    single, trouble = expand_terrains(terrains)
+    problems.extend(trouble)
     out = []
-    for terrain in terrains:
+    for terrain in single:
         if terrain is None:
             out.append((None, None))
             continue
+        path = corpus.resolve(str(terrain)) if corpus.is_reference(str(terrain)) else Path(terrain)
         try:
-            Terrain.from_csv(terrain)
+            Terrain.from_csv(path)
         except InputError as error:
             problems.append(error.render())
             continue
-        out.append((str(terrain), str(Path(terrain).absolute())))
+        out.append((str(terrain), str(path.absolute())))
     return out
