@@ -126,8 +126,8 @@ def test_wrong_types_are_located(old, new, line, key, words):
     ('altitude_m = 3.0', 'altitude_m = 3.0\nhull_radius_m = -0.1', 7, "plant.hull_radius_m", "at least 0"),
     ('mode = "tf1"', 'mode = "tf1"\nk = 0.5', 13, "guidance.k", "at least 1"),
     ('[terrain]', '[sonar]\nmax_range_m = 0\n\n[terrain]', 9, "sonar.max_range_m", "greater than 0"),
-    ('[terrain]', '[sonar]\nperiod_s = -0.1\n\n[terrain]', 9, "sonar.period_s", "greater than 0"),
-    ('transputer = "t0"', 'transputer = "t0"\nperiod_s = -0.4', 17, "agents.pilot.period_s", "greater than 0"),
+    ('[terrain]', '[sonar]\nperiod_s = -0.1\n\n[terrain]', 9, "sonar.period_s", "at least 0.001"),
+    ('transputer = "t0"', 'transputer = "t0"\nperiod_s = -0.4', 17, "agents.pilot.period_s", "at least 0.001"),
 ])
 def test_out_of_range_values_are_located(old, new, line, key, words):
     found_line, found_key, message = single_problem(MINIMAL.replace(old, new))

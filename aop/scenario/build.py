@@ -228,6 +228,10 @@ class World:
         self.kind = plant.kind
         self.hull_radius = plant.hull_radius_m
         x0 = plant.x_m
+        low, high = terrain.x_range
+        if not low <= x0 <= high:
+            raise _problem(scenario, ("plant", "x_m"), f"{x0:g} m is off the terrain, which spans "
+                                                       f"x = {low:g} to {high:g} m")
         z0 = float(terrain.top_depth(x0)) - plant.altitude_m
         theta0 = math.radians(plant.pitch_deg)
         nav = scenario.navigation

@@ -23,7 +23,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Literal
 
-from aop.scenario.toml_locate import KeyPath, locate_keys, toml_error_position
+from aop.input_files import DEFAULT_INPUT_LIMIT_BYTES, read_input
+from aop.scenario.toml_locate import KeyPath, line_deeper_than, locate_keys, toml_error_position
 from aop.scenario.validation import (INVALID, OVERRIDE_SOURCE, Builder, Param, Problem, ScenarioError,
                                      internal, option, toml_type_name)
 
@@ -45,6 +46,17 @@ SONAR_CONFIGS: Mapping[str, tuple[float, ...]] = MappingProxyType({
 })
 STEERABLE_CONFIGS = frozenset({"tank3"})
 
+# Physical ranges outside which a value is a mistake, not an experiment (docs/scenarios.md, "Limits"):
+# they keep every model's arithmetic finite. No vehicle of this kind exceeds 20 m/s; no sea is deeper
+# than 11 km; 1e6 m is a thousand kilometres of track. A period is at least a millisecond: one tick of
+# the smallest agent program costs about 40 us of T800 time under the kernel's cost model (10 MIPS),
+# so a shorter period only makes every tick a deadline miss while the simulation crawls.
+MAX_SPEED_M_S = 20.0
+MAX_DEPTH_M = 11_000.0
+MAX_DISTANCE_M = 1e6
+MIN_PERIOD_S = 1e-3
+MAX_PERIOD_S = 3600.0
+
 _NAME = r"[A-Za-z][A-Za-z0-9_]*"
 _MODULE = r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*"
 _NO_PARAMS: Mapping[str, Param] = MappingProxyType({})
@@ -60,9 +72,10 @@ def _params(doc: str):
 class VehicleParams:
     """`[plant.vehicle]`: the Pteroa-150 vertical-plane model (section 4)."""
 
-    surge_speed_m_s: float = option(1.0, doc="Constant forward (surge) speed U of eq. 14", unit="m/s", gt=0)
+    surge_speed_m_s: float = option(1.0, doc="Constant forward (surge) speed U of eq. 14", unit="m/s", gt=0,
+                                    le=MAX_SPEED_M_S)
     autopilot_period_s: float = option(0.1, doc="Sampling interval of the discrete elevator law, eq. 19",
-                                       unit="s", gt=0)
+                                       unit="s", ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
     params: Mapping[str, Param] = _params("Further model parameters (hydrodynamic coefficients, gains)")
 
 
@@ -70,11 +83,12 @@ class VehicleParams:
 class CarriageParams:
     """`[plant.carriage]`: the towing-carriage test bed (sections 6 and 7)."""
 
-    forward_speed_m_s: float = option(0.2, doc="Constant forward speed of the main carriage", unit="m/s", gt=0)
+    forward_speed_m_s: float = option(0.2, doc="Constant forward speed of the main carriage", unit="m/s", gt=0,
+                                      le=MAX_SPEED_M_S)
     transversal_limit_m_s: float = option(0.3, doc="Largest absolute transversal speed of the sub-carriage",
-                                          unit="m/s", gt=0)
+                                          unit="m/s", gt=0, le=MAX_SPEED_M_S)
     control_period_s: float = option(0.1, doc="Sampling interval of the proportional velocity control",
-                                     unit="s", gt=0)
+                                     unit="s", ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
     params: Mapping[str, Param] = _params("Further carriage parameters (control gain, ...)")
 
 
@@ -83,12 +97,13 @@ class PlantSection:
     """`[plant]`: what moves, where it starts, and where its process runs."""
 
     kind: PlantKind = option(doc="The plant: the simulated AUV or the carriage test bed", what="plant kind")
-    x_m: float = option(0.0, doc="Initial forward position", unit="m")
-    altitude_m: float = option(doc="Initial altitude above the sea bed below the start", unit="m", gt=0)
+    x_m: float = option(0.0, doc="Initial forward position", unit="m", ge=-MAX_DISTANCE_M, le=MAX_DISTANCE_M)
+    altitude_m: float = option(doc="Initial altitude above the sea bed below the start", unit="m", gt=0,
+                               le=MAX_DEPTH_M)
     pitch_deg: float = option(0.0, doc="Initial pitch angle, nose up positive (0 for the carriage)",
                               unit="deg", gt=-90, lt=90)
     hull_radius_m: float = option(0.3, doc="Clearance at or below which the plant counts as collided",
-                                  unit="m", ge=0)
+                                  unit="m", ge=0, le=MAX_DEPTH_M)
     transputer: str | None = option(None, doc="Processor that runs the plant and sensor process "
                                               "(none: outside the network)")
     vehicle: VehicleParams | None = option(None, doc="Vehicle parameters (kind = vehicle only)")
@@ -142,7 +157,7 @@ class SteerableBeam:
     """`[sonar.steerable]`: one echo sounder turned by a motor (test 7)."""
 
     beam_deg: float = option(90.0, doc="Nominal direction of the steered beam (one of the beams)", unit="deg")
-    rate_deg_s: float = option(20.0, doc="Motor rate limit", unit="deg/s", gt=0)
+    rate_deg_s: float = option(20.0, doc="Motor rate limit", unit="deg/s", gt=0, le=1e6)
     min_deg: float = option(0.0, doc="Smallest direction the motor can reach", unit="deg", ge=-180, le=180)
     max_deg: float = option(180.0, doc="Largest direction the motor can reach", unit="deg", ge=-180, le=180)
 
@@ -165,11 +180,11 @@ class SonarSection:
     angles_deg: tuple[float, ...] | None = option(None, doc="Explicit beam directions from the body z axis "
                                                   "toward x (instead of config)", unit="deg",
                                                   ge=-180, le=180, min_items=1)
-    max_range_m: float = option(50.0, doc="Maximum measurable range (section 4.3)", unit="m", gt=0)
+    max_range_m: float = option(50.0, doc="Maximum measurable range (section 4.3)", unit="m", gt=0, le=MAX_DEPTH_M)
     half_width_deg: float = option(5.0, doc="Beam half width sigma_phi of eq. 20", unit="deg", gt=0, lt=90)
-    noise_std_m: float = option(0.05, doc="Standard deviation of the range noise", unit="m", ge=0)
+    noise_std_m: float = option(0.05, doc="Standard deviation of the range noise", unit="m", ge=0, le=MAX_DEPTH_M)
     dropout_prob: float = option(0.0, doc="Probability that an echo is missed regardless of geometry", ge=0, le=1)
-    period_s: float = option(0.1, doc="Ping interval", unit="s", gt=0)
+    period_s: float = option(0.1, doc="Ping interval", unit="s", ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
     steerable: SteerableBeam | None = option(None, doc="Steerable beam (default for tank3; else none)")
     params: Mapping[str, Param] = _params("Further sounder-model parameters")
 
@@ -203,8 +218,9 @@ class NavigationSection:
     """`[navigation]`: the sensors the Kalman filter reads, and whether the pilot uses its estimate."""
 
     enabled: bool = option(True, doc="Pilot uses the Kalman estimate (false: the true state)")
-    period_s: float = option(0.1, doc="Navigation sensor sampling interval", unit="s", gt=0)
-    depth_noise_std_m: float = option(0.05, doc="Depth sensor noise", unit="m", ge=0)
+    period_s: float = option(0.1, doc="Navigation sensor sampling interval", unit="s", ge=MIN_PERIOD_S,
+                             le=MAX_PERIOD_S)
+    depth_noise_std_m: float = option(0.05, doc="Depth sensor noise", unit="m", ge=0, le=MAX_DEPTH_M)
     pitch_noise_std_deg: float = option(0.2, doc="Pitch sensor noise", unit="deg", ge=0)
     pitch_rate_noise_std_deg_s: float = option(0.2, doc="Pitch-rate gyro noise", unit="deg/s", ge=0)
     speed_noise_std_m_s: float = option(0.02, doc="Speed sensor noise", unit="m/s", ge=0)
@@ -219,8 +235,8 @@ class GuidanceSection:
 
     mode: GuidanceMode = option(doc="Guidance law: tf1 (eqs. 1-8), pursuit (eqs. 9-18) or cooperative (4.3)",
                                 what="guidance mode")
-    z0_m: float = option(3.0, doc="Reference altitude z0", unit="m", gt=0)
-    lambda_m: float = option(10.0, doc="Preview distance lambda of eqs. 4 and 11", unit="m", gt=0)
+    z0_m: float = option(3.0, doc="Reference altitude z0", unit="m", gt=0, le=MAX_DEPTH_M)
+    lambda_m: float = option(10.0, doc="Preview distance lambda of eqs. 4 and 11", unit="m", gt=0, le=MAX_DEPTH_M)
     limit_survey_m: float = option(50.0, doc="Range limit of input 1 (Fig. 7): a forward echo nearer than this starts the survey", unit="m", gt=0)
     limit_collision_m: float = option(25.0, doc="Forward range limit of input 5 (Fig. 7) and of eq. 5",
                                       unit="m", gt=0)
@@ -245,7 +261,7 @@ class MapperSection:
 
     cells: int = option(500, doc="Grid side length in cells (the grid is cells x cells)",
                         gt=0, le=10_000)
-    cell_m: float = option(0.1, doc="Cell side", unit="m", gt=0)
+    cell_m: float = option(0.1, doc="Cell side", unit="m", gt=0, le=MAX_DEPTH_M)
     window_cells: int = option(50, doc="Search window side in cells", gt=0)
     mode: MapperMode = option("ideal", doc="Sensor model: ideal (eq. 20) or logodds", what="mapper mode")
     params: Mapping[str, Param] = _params("Further grid parameters (log-odds increments, ...)")
@@ -288,7 +304,7 @@ class AgentSpec:
                                "the scenario", convert=_program)
     module: str | None = option(None, doc="Python module with the agent's primitive actions", convert=_module)
     period_s: float | None = option(None, doc="Tick period (none: the period the program declares)",
-                                    unit="s", gt=0)
+                                    unit="s", ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
     transputer: str = option(doc="Processor the agent runs on (a name in network.processors)")
     cpu_budget_s: float | None = option(None, doc="Virtual CPU one primitive action may charge before it is "
                                                   "stopped as a runaway (none: 10 tick periods)", unit="s", gt=0)
@@ -298,9 +314,9 @@ class AgentSpec:
 class ProcessorSpec:
     """`[network.processors.NAME]`: a transputer; each key overrides the kernel's cost table."""
 
-    mips: float | None = option(None, doc="Integer speed (kernel default: T800, about 10)", unit="MIPS", gt=0)
-    mflops: float | None = option(None, doc="Floating-point speed (kernel default: about 1.5)", unit="MFLOPS", gt=0)
-    switch_us: float | None = option(None, doc="Process switch time (kernel default: about 1)", unit="us", ge=0)
+    mips: float | None = option(None, doc="Integer speed (kernel default: T800, about 10)", unit="MIPS", ge=1e-3)
+    mflops: float | None = option(None, doc="Floating-point speed (kernel default: about 1.5)", unit="MFLOPS", ge=1e-3)
+    switch_us: float | None = option(None, doc="Process switch time (kernel default: about 1)", unit="us", ge=0, le=1e6)
     max_links: int | None = option(None, doc="Link limit of this processor (default: network.max_links)", ge=1)
 
 
@@ -314,8 +330,8 @@ class NetworkSection:
 
     processors: Mapping[str, ProcessorSpec] = option(doc="The transputers, by name", key_pattern=_NAME, min_items=1)
     links: tuple[tuple[str, str], ...] = option((), doc="Point-to-point links, as [a, b] pairs", convert=_links)
-    bandwidth_mbit_s: float = option(20.0, doc="Link bandwidth", unit="Mbit/s", gt=0)
-    latency_us: float = option(5.0, doc="Per-message link latency", unit="us", ge=0)
+    bandwidth_mbit_s: float = option(20.0, doc="Link bandwidth", unit="Mbit/s", ge=1e-3)
+    latency_us: float = option(5.0, doc="Per-message link latency", unit="us", ge=0, le=1e9)
     max_links: int = option(4, doc="Default link limit per processor (a T800 has 4)", ge=1)
 
     @classmethod
@@ -376,6 +392,67 @@ def _faults(builder: Builder, value: object, path: KeyPath) -> object:
     return INVALID if any(f is INVALID for f in faults) else tuple(faults)
 
 
+# -- limits --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, kw_only=True)
+class LimitsSection:
+    """`[limits]`: how much one run may use, so that a bad value is an error (or a traced overflow)
+    instead of memory or time without end. docs/scenarios.md and docs/running.md ("Limits")."""
+
+    plant_steps: int = option(2_000_000, doc="Most plant periods one run integrates (duration_s / plant "
+                                             "period; the trajectory keeps 32 bytes a step)", ge=1, le=100_000_000)
+    terrain_points: int = option(1_000_000, doc="Most vertices a generated terrain may have (about length / "
+                                                "spacing)", ge=2, le=50_000_000)
+    mailbox_messages: int = option(1_000, doc="Most messages waiting in one agent's mail box; a message that "
+                                              "finds it full is dropped and traced (mailbox_overflow)",
+                                   ge=1, le=1_000_000)
+    tick_work: int = option(100_000, doc="Most rule solutions one agent tick may consider; the rest of the "
+                                         "tick's rule firing is skipped and traced (tick_work_exceeded)",
+                            ge=1, le=100_000_000)
+
+
+def _terrain_points(terrain: TerrainSection) -> float:
+    """About how many vertices the terrain generator makes (length / spacing, plus tank3's roughness)."""
+    import inspect
+
+    from aop.plants import terrain as models
+
+    generator = getattr(models, str(terrain.generator), None)
+    if generator is None:
+        return 0.0
+    defaults = {name: p.default for name, p in inspect.signature(generator).parameters.items()}
+    params = {**defaults, **dict(terrain.params)}
+    length, spacing = params.get("length"), params.get("spacing", 0.1)
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) and v > 0 for v in (length, spacing)):
+        return 0.0                                   # the generator reports a bad length or spacing
+    points = length / spacing
+    wavelength = params.get("roughness_wavelength")
+    if isinstance(wavelength, int | float) and not isinstance(wavelength, bool) and wavelength > 0:
+        points += 8 * length / wavelength
+    return points
+
+
+def _limit_problems(values: Mapping[str, object]) -> Iterable[tuple[KeyPath, str]]:
+    """The run's size against `[limits]`: plant steps and terrain vertices."""
+    limits = values.get("limits")
+    if not isinstance(limits, LimitsSection):
+        return
+    duration, plant = values.get("duration_s"), values.get("plant")
+    if isinstance(duration, float) and isinstance(plant, PlantSection):
+        params = plant.params
+        period = getattr(params, "autopilot_period_s", None) or getattr(params, "control_period_s", None)
+        if period and duration / period > limits.plant_steps:
+            yield ("duration_s",), (f"{duration:g} s at a plant period of {period:g} s is {duration / period:.3g} "
+                                    f"plant steps, more than limits.plant_steps ({limits.plant_steps})")
+    terrain = values.get("terrain")
+    if isinstance(terrain, TerrainSection) and terrain.generator is not None:
+        points = _terrain_points(terrain)
+        if points > limits.terrain_points:
+            yield ("terrain", "params"), (f"the terrain would have about {points:.3g} points, more than "
+                                          f"limits.terrain_points ({limits.terrain_points}): use a shorter "
+                                          "length or a coarser spacing")
+
+
 # -- the scenario ----------------------------------------------------------------------------------------
 
 # Setting one of these keys through an override removes the keys it excludes, so `--terrain CSV`
@@ -405,6 +482,7 @@ class Scenario:
     agents: Mapping[str, AgentSpec] = option(doc="The agents, by name", key_pattern=_NAME, min_items=1)
     network: NetworkSection = option(doc="The transputer network")
     faults: tuple[FaultSpec, ...] = option((), doc="Faults to inject", convert=_faults)
+    limits: LimitsSection = option(default_factory=LimitsSection, doc="Bounds on what a run may use")
 
     source: str = internal("<string>")
     base_dir: Path = internal(Path("."))
@@ -416,6 +494,7 @@ class Scenario:
         if isinstance(values.get("name"), str) and not values["name"].strip():
             yield ("name",), "must not be empty"
         yield from _placement_problems(values.get("network"), values.get("agents"), values.get("plant"))
+        yield from _limit_problems(values)
         guidance, sonar, agents = values.get("guidance"), values.get("sonar"), values.get("agents")
         if guidance is not None and sonar is not None:
             for key in ("limit_survey_m", "limit_collision_m"):
@@ -540,14 +619,31 @@ def parse_scenario(text: str, path: str | Path = "<string>") -> Scenario:
     except tomllib.TOMLDecodeError as error:
         line, message = toml_error_position(error, text)
         raise ScenarioError([Problem(source, line, "", f"invalid TOML: {message}")]) from None
+    except RecursionError:
+        raise ScenarioError([Problem(source, line_deeper_than(text, MAX_TOML_DEPTH), "", _TOO_DEEP)]) from None
+    if _nesting(raw) > MAX_TOML_DEPTH:
+        raise ScenarioError([Problem(source, line_deeper_than(text, MAX_TOML_DEPTH), "", _TOO_DEEP)])
     return _validate(raw, source, base_dir, locate_keys(text))
+
+
+MAX_TOML_DEPTH = 16
+"""Tables and arrays nest at most this deep in a scenario (the format itself needs 5)."""
+_TOO_DEEP = f"invalid TOML: tables or arrays nested more than {MAX_TOML_DEPTH} deep"
+
+
+def _nesting(value: object, depth: int = 0) -> int:
+    """How deep tables and arrays nest in a parsed value, counting no further than MAX_TOML_DEPTH + 1."""
+    if depth > MAX_TOML_DEPTH or not isinstance(value, dict | list):
+        return depth
+    items = value.values() if isinstance(value, dict) else value
+    return max((_nesting(item, depth + 1) for item in items), default=depth + 1)
 
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate the scenario file at `path` (UTF-8 TOML). Raises `ScenarioError`."""
     source = str(path)
     try:
-        data = Path(path).read_bytes()
+        data = read_input(path, DEFAULT_INPUT_LIMIT_BYTES)
     except OSError as error:
         raise ScenarioError([Problem(source, 0, "", f"cannot read the scenario: {error.strerror or error}")]) from None
     try:
@@ -563,7 +659,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
 __all__ = [
     "AgentSpec", "CarriageParams", "FaultSpec", "GuidanceSection", "MapperSection", "NavigationSection",
-    "NetworkSection", "PlantSection", "ProcessorSpec", "SONAR_CONFIGS", "Scenario", "ScenarioError",
+    "LimitsSection", "NetworkSection", "PlantSection", "ProcessorSpec", "SONAR_CONFIGS", "Scenario", "ScenarioError",
     "SonarSection", "SteerableBeam", "TerrainSection", "VehicleParams", "bundled_agents_dir",
     "load_scenario", "parse_scenario",
 ]

@@ -298,3 +298,33 @@ def _decode_quoted_key(token: str) -> str:
         return next(iter(tomllib.loads(f"{token} = 0")))
     except (tomllib.TOMLDecodeError, StopIteration):
         return token.strip('"')
+
+
+def line_deeper_than(text: str, limit: int) -> int:
+    """The 1-based line where brackets and braces first nest deeper than `limit` (outside strings
+    and comments, as far as a quick scan can tell), or 0. It locates a "nested too deep" error
+    without recursion, for documents too deep for tomllib or for the validator."""
+    depth, line, quote, index = 0, 1, "", 0
+    while index < len(text):
+        char = text[index]
+        if char == "\n":
+            line += 1
+        if quote:
+            if char == "\\" and quote == '"':
+                index += 1
+            elif char == quote:
+                quote = ""
+        elif char in "\"'":
+            quote = char
+        elif char == "#":
+            end = text.find("\n", index)
+            index = len(text) if end < 0 else end
+            continue
+        elif char in "[{":
+            depth += 1
+            if depth > limit:
+                return line
+        elif char in "]}":
+            depth = max(0, depth - 1)
+        index += 1
+    return 0

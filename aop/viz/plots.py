@@ -157,7 +157,7 @@ def load_run(path: str | os.PathLike) -> RunData:
                     continue
                 try:
                     event = json.loads(raw)
-                except (json.JSONDecodeError, UnicodeDecodeError):
+                except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):   # RecursionError: nested too deep
                     raise PlotInputError(f"{path}:{number}: not a trace (a JSON Lines file of events)") from None
                 if not isinstance(event, dict) or "kind" not in event:
                     raise PlotInputError(f"{path}:{number}: not a trace event (a JSON object with a 'kind')")
@@ -174,7 +174,7 @@ def load_summary(path: str | os.PathLike) -> dict[str, Any]:
         raise PlotInputError(f"{path}: no such summary file")
     try:
         summary = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError):
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError, RecursionError):
         raise PlotInputError(f"{path}: not a summary (a JSON object written by aop run --summary)") from None
     if not isinstance(summary, dict) or "scenario" not in summary:
         raise PlotInputError(f"{path}: not a summary (a JSON object with a 'scenario' key)")
