@@ -37,6 +37,7 @@ from aop.plants.sonar import SonarArray, SpecularMissModel, Transducer, Transduc
 from aop.plants.terrain import Terrain
 from aop.plants.vehicle import Vehicle, VehicleParams, VehicleState
 from aop.runtime.bindings import registry_of
+from aop.runtime.errors import RuntimeModelError
 from aop.runtime.topology import Network
 from aop.scenario.schema import Scenario
 
@@ -515,6 +516,36 @@ def load_programs(scenario: Scenario) -> dict[str, tuple[Any, list[str]]]:
     return out
 
 
+def _check_send_targets(scenario: Scenario, programs: dict[str, tuple[Any, list[str]]], known: set[str]) -> None:
+    """Every agent a program sends to by name is one the scenario runs: else a DiagnosticError at the
+    send (the runtime would refuse the system only when wiring it)."""
+    from aop.lang import ast
+    from aop.lang.diagnostics import DiagnosticError, diagnostic
+
+    errors = []
+    for name, (agent, lines) in programs.items():
+        stack: list = [m.body for m in agent.macros] + [o.action for o in agent.commitments]
+        stack += [o.action for r in agent.rules for o in r.commitments]
+        while stack:
+            node = stack.pop()
+            if isinstance(node, ast.Send):
+                if isinstance(node.to, ast.Symbol) and node.to.name not in known:
+                    errors.append(diagnostic(
+                        "error", f"agent {name!r} sends to {node.to.name!r}, which the scenario "
+                                 f"{scenario.name!r} does not run (agents: {', '.join(scenario.agents)})",
+                        node.to.span, lines))
+                if node.kind != "INFORM":
+                    stack.append(node.content)
+            elif isinstance(node, ast.Refrain):
+                stack.append(node.action)
+            elif isinstance(node, (ast.Choice, ast.Else)):
+                stack.extend(node.alternatives)
+            elif isinstance(node, ast.Seq):
+                stack.extend(node.steps)
+    if errors:
+        raise DiagnosticError(errors)
+
+
 def guidance_params(scenario: Scenario, layout: Any, speed: float, trim_pitch: float):
     """The laws' GuidanceParams from `[guidance]` (agents/guidance.py); eq. 18's lim2, lim3 apply
     to the 30° and 60° beams of Fig. 3, any other intermediate beam gets lim = 1.5·z0/cos a."""
@@ -592,6 +623,8 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
 
     fault_list = check_faults(scenario, faults)
     programs = load_programs(scenario)
+    # the sonar operator's program always INFORMs the mapper: a scenario without one gets a port
+    _check_send_targets(scenario, programs, set(scenario.agents) | {"plant", "mapper"})
     modules = {name: _import_module(scenario, name) for name in scenario.agents}
     seeds = derive_seeds(scenario.seed)
     terrain = make_terrain(scenario, seeds["terrain"])
@@ -639,7 +672,10 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     # The sonar operator's program always INFORMs the mapper (section 5); a scenario without one
     # (tf1, pursuit) gets a passive port of that name that takes the messages and reads none.
     externals = ["plant"] + [name for name in ("mapper",) if name not in scenario.agents]
-    system = System(kernel, specs, externals=externals, seed=seeds["agents"])
+    try:
+        system = System(kernel, specs, externals=externals, seed=seeds["agents"])
+    except RuntimeModelError as error:          # a wiring the checks above did not foresee: still bad input
+        raise _problem(scenario, ("agents",), str(error)) from None
     port = system.external("plant")
     pilot_period = scenario.agents["pilot"].period_s or programs["pilot"][0].period.value \
         if "pilot" in scenario.agents else world.period * world.ping_every

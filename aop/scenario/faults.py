@@ -175,21 +175,34 @@ def check_faults(scenario: Any, extra: Sequence[str] = ()) -> list[Fault]:
     command line's --fault), parsed and checked. Raises the first FaultSpecError."""
     agents = list(scenario.agents)
     beams = scenario.sonar.beams_deg
-    out = []
+    out: list[Fault] = []
     for index, entry in enumerate(scenario.faults):
         line = scenario.lines.get(("faults", index, "spec"), 0) or scenario.lines.get(("faults", index), 0) \
             or scenario.lines.get(("faults",), 0)
         try:
             fault = parse_fault(entry.spec)
             check_fault(fault, agents, beams)
+            _check_one_per_pair(fault, out)
         except FaultSpecError as error:
             raise error.located(scenario.source, line) from None
         out.append(fault)
     for text in extra:
         fault = parse_fault(text)
         check_fault(fault, agents, beams)
+        _check_one_per_pair(fault, out)
         out.append(fault)
     return out
+
+
+def _check_one_per_pair(fault: Fault, earlier: Sequence[Fault]) -> None:
+    """A message pair carries one drop or delay fault: the bus holds one tap per pair, so a second
+    would silently replace the first. FaultSpecError naming the earlier one."""
+    if fault.kind not in ("drop", "delay"):
+        return
+    for other in earlier:
+        if other.kind in ("drop", "delay") and (other.sender, other.receiver) == (fault.sender, fault.receiver):
+            raise FaultSpecError(fault.spec, f"a second fault on {fault.sender}->{fault.receiver} (after "
+                                             f"{other.spec!r}): give one drop or delay fault per sender->receiver pair")
 
 
 # --------------------------------------------------------------------------------------- applying
