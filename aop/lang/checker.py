@@ -27,6 +27,11 @@ PARAM_TYPES = ("number", "symbol", "string", "term")
 
 _TIME_UNITS = (None, "s", "ms")
 
+MIN_PERIOD_S = 1e-3
+"""The shortest tick period (the scenario's agent periods have the same floor)."""
+MAX_TIMEOUT_S = 3600.0
+"""The longest `now` timeout, and the longest period."""
+
 
 def check_files(paths: Sequence[str | Path]) -> tuple[list[ast.Program], list[Diagnostic]]:
     """Parse and check the files together; all diagnostics of all files, in file and line order.
@@ -233,6 +238,10 @@ class _AgentChecker:
             self.error(f"the period is a time: write it in s or ms, not {period.unit}", period.span)
         elif period.value <= 0:
             self.error("the period must be greater than zero", period.span)
+        elif not MIN_PERIOD_S <= period.value <= MAX_TIMEOUT_S:
+            self.error(f"the period must lie between {MIN_PERIOD_S * 1e3:g} ms and {MAX_TIMEOUT_S:g} s (a tick "
+                       "costs tens of microseconds of T800 time: a shorter period misses every deadline)",
+                       period.span)
 
     def _definitions(self) -> None:
         for decl in list(self.agent.actions) + list(self.agent.macros):
@@ -415,6 +424,9 @@ class _AgentChecker:
             t = send.timeout
             if isinstance(t, ast.Number) and (t.unit not in _TIME_UNITS or t.value <= 0):
                 self.error("a timeout is a time greater than zero, in s or ms", t.span)
+            elif isinstance(t, ast.Number) and t.value > MAX_TIMEOUT_S:
+                self.error(f"a timeout is at most {MAX_TIMEOUT_S:g} s: a longer wait is a hang (two agents "
+                           "waiting on each other would block without a report)", t.span)
         if send.kind != "INFORM" and isinstance(send.to, ast.Symbol) and \
                 isinstance(send.content, ast.Call):
             receiver = self.defined_agents.get(send.to.name)
@@ -490,6 +502,15 @@ class _AgentChecker:
         calls = {name: [n.name for n in _walk(m.body) if isinstance(n, ast.Call)
                         and n.name in self.macros]
                  for name, m in self.macros.items()}
+        # A macro named in an argument that the callee runs (`DO twice(go)` with `macro twice(x): DO x`)
+        # is expanded too: recursion through a parameter.
+        runs = _parameters_run(self.macros)
+        for name, m in self.macros.items():
+            for node in _walk(m.body):
+                if isinstance(node, ast.Call) and node.name in runs:
+                    for index in runs[node.name]:
+                        if index < len(node.args):
+                            calls[name].extend(_macro_names(node.args[index], self.macros))
         reported: set[str] = set()
         for start in self.macros:
             # Depth-first search with an explicit stack: (macro, path to it).
@@ -522,6 +543,53 @@ class _AgentChecker:
             if decl.name not in self.used:
                 kind = "action" if isinstance(decl, ast.ActionDecl) else "macro"
                 self.warning(f"{kind} '{decl.name}' is never used", decl.name_span)
+
+
+def _parameters_run(macros: dict) -> dict[str, set[int]]:
+    """For each macro, the indices of the parameters its expansion runs as actions (`DO x`), directly
+    or by passing them to another macro at a position that one runs (a fixed point)."""
+    runs: dict[str, set[int]] = {name: set() for name in macros}
+    changed = True
+    while changed:
+        changed = False
+        for name, m in macros.items():
+            params = [p.name for p in m.params]
+            found = set(runs[name])
+            for node in _actions_of(m.body):
+                if isinstance(node, ast.Var) and node.name in params:
+                    found.add(params.index(node.name))
+                elif isinstance(node, ast.Call) and node.name in runs:
+                    for index in runs[node.name]:
+                        arg = node.args[index] if index < len(node.args) else None
+                        if isinstance(arg, ast.Var) and arg.name in params:
+                            found.add(params.index(arg.name))
+            if found != runs[name]:
+                runs[name], changed = found, True
+    return runs
+
+
+def _actions_of(action) -> Iterator:
+    """The action nodes of a macro body (not the terms inside them)."""
+    stack = [action]
+    while stack:
+        node = stack.pop()
+        yield node
+        if isinstance(node, (ast.Choice, ast.Else)):
+            stack.extend(node.alternatives)
+        elif isinstance(node, ast.Seq):
+            stack.extend(node.steps)
+        elif isinstance(node, ast.Refrain):
+            stack.append(node.action)
+
+
+def _macro_names(term, macros: dict) -> list[str]:
+    """The macros a term names (a symbol, or a compound's functor), however deep."""
+    found = []
+    for node in _walk(term):
+        name = node.name if isinstance(node, (ast.Symbol, ast.Call)) else getattr(node, "functor", None)
+        if isinstance(name, str) and name in macros:
+            found.append(name)
+    return found
 
 
 def _has_rule_for(receiver: ast.Agent, kind: str, sender: str, content: ast.Call) -> bool:
