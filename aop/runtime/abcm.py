@@ -154,6 +154,12 @@ class Future:
         return self._reply
 
 
+DEFAULT_MAILBOX_CAPACITY = 1000
+"""Most messages an agent's inbox holds by default (a scenario sets `limits.mailbox_messages`):
+beyond it an arriving message is dropped (the newest, so the order of what is read is kept) and
+traced as `mailbox_overflow`. A reply awaited by a now/future send is never dropped."""
+
+
 class AgentPort:
     """The control module's side of an agent's mail box. All methods are generators: `yield from`."""
 
@@ -170,6 +176,8 @@ class AgentPort:
         self.on_arrival: Callable[[Message], None] | None = None   # called as each one lands there
         self.started = False       # whether the mail box process runs (it starts when first needed)
         self._expected: set[str] = set()   # ids of sent now/future messages whose replies are held
+        self.capacity = DEFAULT_MAILBOX_CAPACITY   # most messages waiting in the inbox; None: no bound
+        self.overflowed = 0        # messages dropped because the inbox was full
 
     def _start(self) -> None:
         """Start the mail box process if it has not started yet (before the first request to it)."""
@@ -381,6 +389,12 @@ class MessageBus:
             if msg.reply_to is not None and msg.reply_to in expected:
                 expected.discard(msg.reply_to)
                 replies[msg.reply_to] = msg
+            elif port.capacity is not None and port.pending >= port.capacity:
+                # full: drop the newest, so the agent still reads what came first, in order
+                port.overflowed += 1
+                if trace is not None:
+                    trace.emit("mailbox_overflow", agent=port.name, msg=msg.msg_id, sender=msg.sender,
+                               capacity=port.capacity, dropped=port.overflowed)
             else:
                 (express_in if msg.express else ordinary_in).append(msg)
                 port.pending += 1

@@ -74,6 +74,11 @@ class _Macro:
     body: Plan
 
 
+DEFAULT_TICK_WORK = 10_000
+"""Most rule solutions one tick considers by default (a scenario sets `limits.tick_work`): a condition
+joining many beliefs can have more solutions than a tick could ever fire."""
+
+
 class CompiledAgent:
     """An agent's AST compiled for the interpreter: rules, capability rules, macros, initial state."""
 
@@ -152,6 +157,8 @@ class Interpreter:
         self.beliefs = self.mind.beliefs
         self.commitments = self.mind.commitments
         self.instructions = 0.0            # charged by the host at its next compute
+        self.work = 0                      # rule solutions considered in this tick (reset by fire_rules)
+        self.work_limit: int | None = DEFAULT_TICK_WORK   # most of them in one tick; None: no bound
         self.replies: list = []            # (request message, content) the control module sends
         self.current: Commitment | None = None
         self.express = 0                   # express messages in the inbox not yet taken (host's on_arrival)
@@ -261,6 +268,9 @@ class Interpreter:
                 solutions = rule.condition(env, self)
             for solution in solutions:
                 fired = True
+                self.work += 1
+                if self.work_limit is not None and self.work > self.work_limit:
+                    return self._work_exceeded(rule)
                 self._commit_pairs(rule, solution, msg if kind == "REQUEST" else None)
         if not fired and kind == "REQUEST" and msg.mode.value != "past":
             self.replies.append((msg, (("refused", content), "no rule")))
@@ -280,7 +290,20 @@ class Interpreter:
             self.instructions += self.costs.rule
             solutions = (({},) if rule.condition is None else rule.condition({}, self))
             for solution in solutions:
+                self.work += 1
+                if self.work_limit is not None and self.work > self.work_limit:
+                    self._work_exceeded(rule)
+                    break
                 self._commit_pairs(rule, solution, None)
+            if self.work_limit is not None and self.work > self.work_limit:
+                break
+        self.work = 0
+
+    def _work_exceeded(self, rule: Any) -> None:
+        """The tick-work bound was passed: the rest of this tick's rule firing is skipped (traced once)."""
+        if self.work == self.work_limit + 1 and self._trace is not None:
+            self._trace.emit("tick_work_exceeded", agent=self.name, limit=self.work_limit,
+                             rule=f"{rule.span.file}:{rule.span.line}")
 
     def _commit_pairs(self, rule: _Rule, env: dict, request: Any) -> None:
         beliefs = self.beliefs

@@ -726,8 +726,11 @@ tick periods of virtual CPU (docs/faults.md)."""
 
 
 def _set_cpu_budgets(scenario: Scenario, system: Any) -> None:
-    """Each agent's runaway budget: `[agents.NAME] cpu_budget_s`, else DEFAULT_CPU_BUDGET_PERIODS periods."""
+    """Each agent's runaway budget: `[agents.NAME] cpu_budget_s`, else DEFAULT_CPU_BUDGET_PERIODS periods;
+    and its mail box and tick-work bounds from `[limits]`."""
     for name, agent in system.agents.items():
+        agent.port.capacity = scenario.limits.mailbox_messages
+        agent.interp.work_limit = scenario.limits.tick_work
         spec = scenario.agents.get(name)
         budget = getattr(spec, "cpu_budget_s", None) if spec is not None else None
         agent.cpu_budget_s = budget if budget is not None else DEFAULT_CPU_BUDGET_PERIODS * agent.period

@@ -406,7 +406,7 @@ class LimitsSection:
     mailbox_messages: int = option(1_000, doc="Most messages waiting in one agent's mail box; a message that "
                                               "finds it full is dropped and traced (mailbox_overflow)",
                                    ge=1, le=1_000_000)
-    tick_work: int = option(100_000, doc="Most rule solutions one agent tick may consider; the rest of the "
+    tick_work: int = option(10_000, doc="Most rule solutions one agent tick may consider; the rest of the "
                                          "tick's rule firing is skipped and traced (tick_work_exceeded)",
                             ge=1, le=100_000_000)
 
