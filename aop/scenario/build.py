@@ -622,6 +622,8 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     from aop.scenario.faults import FaultInjector, check_faults
 
     fault_list = check_faults(scenario, faults)
+    if "sonar" not in scenario.agents:          # the world clock INFORMs it of every ping
+        raise _problem(scenario, ("agents",), "the echo sounders need an agent named 'sonar' to read them")
     programs = load_programs(scenario)
     # the sonar operator's program always INFORMs the mapper: a scenario without one gets a port
     _check_send_targets(scenario, programs, set(scenario.agents) | {"plant", "mapper"})
