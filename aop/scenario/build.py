@@ -37,6 +37,7 @@ from aop.plants.sonar import SonarArray, SpecularMissModel, Transducer, Transduc
 from aop.plants.terrain import Terrain
 from aop.plants.vehicle import Vehicle, VehicleParams, VehicleState
 from aop.runtime.bindings import registry_of
+from aop.runtime.errors import RuntimeModelError
 from aop.runtime.topology import Network
 from aop.scenario.schema import Scenario
 
@@ -228,6 +229,10 @@ class World:
         self.kind = plant.kind
         self.hull_radius = plant.hull_radius_m
         x0 = plant.x_m
+        low, high = terrain.x_range
+        if not low <= x0 <= high:
+            raise _problem(scenario, ("plant", "x_m"), f"{x0:g} m is off the terrain, which spans "
+                                                       f"x = {low:g} to {high:g} m")
         z0 = float(terrain.top_depth(x0)) - plant.altitude_m
         theta0 = math.radians(plant.pitch_deg)
         nav = scenario.navigation
@@ -511,6 +516,36 @@ def load_programs(scenario: Scenario) -> dict[str, tuple[Any, list[str]]]:
     return out
 
 
+def _check_send_targets(scenario: Scenario, programs: dict[str, tuple[Any, list[str]]], known: set[str]) -> None:
+    """Every agent a program sends to by name is one the scenario runs: else a DiagnosticError at the
+    send (the runtime would refuse the system only when wiring it)."""
+    from aop.lang import ast
+    from aop.lang.diagnostics import DiagnosticError, diagnostic
+
+    errors = []
+    for name, (agent, lines) in programs.items():
+        stack: list = [m.body for m in agent.macros] + [o.action for o in agent.commitments]
+        stack += [o.action for r in agent.rules for o in r.commitments]
+        while stack:
+            node = stack.pop()
+            if isinstance(node, ast.Send):
+                if isinstance(node.to, ast.Symbol) and node.to.name not in known:
+                    errors.append(diagnostic(
+                        "error", f"agent {name!r} sends to {node.to.name!r}, which the scenario "
+                                 f"{scenario.name!r} does not run (agents: {', '.join(scenario.agents)})",
+                        node.to.span, lines))
+                if node.kind != "INFORM":
+                    stack.append(node.content)
+            elif isinstance(node, ast.Refrain):
+                stack.append(node.action)
+            elif isinstance(node, (ast.Choice, ast.Else)):
+                stack.extend(node.alternatives)
+            elif isinstance(node, ast.Seq):
+                stack.extend(node.steps)
+    if errors:
+        raise DiagnosticError(errors)
+
+
 def guidance_params(scenario: Scenario, layout: Any, speed: float, trim_pitch: float):
     """The laws' GuidanceParams from `[guidance]` (agents/guidance.py); eq. 18's lim2, lim3 apply
     to the 30° and 60° beams of Fig. 3, any other intermediate beam gets lim = 1.5·z0/cos a."""
@@ -587,7 +622,11 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     from aop.scenario.faults import FaultInjector, check_faults
 
     fault_list = check_faults(scenario, faults)
+    if "sonar" not in scenario.agents:          # the world clock INFORMs it of every ping
+        raise _problem(scenario, ("agents",), "the echo sounders need an agent named 'sonar' to read them")
     programs = load_programs(scenario)
+    # the sonar operator's program always INFORMs the mapper: a scenario without one gets a port
+    _check_send_targets(scenario, programs, set(scenario.agents) | {"plant", "mapper"})
     modules = {name: _import_module(scenario, name) for name in scenario.agents}
     seeds = derive_seeds(scenario.seed)
     terrain = make_terrain(scenario, seeds["terrain"])
@@ -635,7 +674,10 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     # The sonar operator's program always INFORMs the mapper (section 5); a scenario without one
     # (tf1, pursuit) gets a passive port of that name that takes the messages and reads none.
     externals = ["plant"] + [name for name in ("mapper",) if name not in scenario.agents]
-    system = System(kernel, specs, externals=externals, seed=seeds["agents"])
+    try:
+        system = System(kernel, specs, externals=externals, seed=seeds["agents"])
+    except RuntimeModelError as error:          # a wiring the checks above did not foresee: still bad input
+        raise _problem(scenario, ("agents",), str(error)) from None
     port = system.external("plant")
     pilot_period = scenario.agents["pilot"].period_s or programs["pilot"][0].period.value \
         if "pilot" in scenario.agents else world.period * world.ping_every
@@ -686,8 +728,11 @@ tick periods of virtual CPU (docs/faults.md)."""
 
 
 def _set_cpu_budgets(scenario: Scenario, system: Any) -> None:
-    """Each agent's runaway budget: `[agents.NAME] cpu_budget_s`, else DEFAULT_CPU_BUDGET_PERIODS periods."""
+    """Each agent's runaway budget: `[agents.NAME] cpu_budget_s`, else DEFAULT_CPU_BUDGET_PERIODS periods;
+    and its mail box and tick-work bounds from `[limits]`."""
     for name, agent in system.agents.items():
+        agent.port.capacity = scenario.limits.mailbox_messages
+        agent.interp.work_limit = scenario.limits.tick_work
         spec = scenario.agents.get(name)
         budget = getattr(spec, "cpu_budget_s", None) if spec is not None else None
         agent.cpu_budget_s = budget if budget is not None else DEFAULT_CPU_BUDGET_PERIODS * agent.period
