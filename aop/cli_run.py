@@ -7,8 +7,10 @@
 SCENARIO is a scenario TOML file or the name of a bundled one. Exit status 0 when the run finished
 (a collision is a result), 2 for bad input with one `error: ...` line per problem on stderr, 3 when
 the simulated agent system deadlocked (the report, with the wait-for cycle, on stderr), 4 when an
-agent's action ran away (over its virtual-CPU budget), 1 when the simulation failed otherwise (a
-bug), 130 when interrupted (Ctrl-C); no output file is left by a run that did not finish.
+agent's action ran away (over its virtual-CPU budget), 5 when the plant left the envelope where its
+model holds (it diverged: the numbers past that point would mean nothing), 1 when the simulation
+failed otherwise (a bug), 130 when interrupted (Ctrl-C); no output file is left by a run that did
+not finish.
 docs/running.md describes the outputs, docs/faults.md the faults and these statuses.
 """
 
@@ -26,6 +28,7 @@ EXIT_SIMULATION_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_DEADLOCK = 3
 EXIT_RUNAWAY = 4
+EXIT_DIVERGED = 5
 EXIT_INTERRUPTED = 130
 
 
@@ -133,7 +136,7 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
     from aop.lang.diagnostics import DiagnosticError
     from aop.scenario.faults import FaultSpecError
     from aop.scenario.progress import ProgressBar
-    from aop.scenario.runner import RunawayAgent, RunFailure, SimulationDeadlock, run_scenario
+    from aop.scenario.runner import PlantDiverged, RunawayAgent, RunFailure, SimulationDeadlock, run_scenario
 
     bar = ProgressBar(sys.stderr, f"{scenario.name} ") if not args.no_progress and sys.stderr.isatty() else None
     recorder = None
@@ -158,6 +161,8 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
         print("error: no output file was written", file=sys.stderr)
         if isinstance(error, SimulationDeadlock):
             return EXIT_DEADLOCK
+        if isinstance(error, PlantDiverged):
+            return EXIT_DIVERGED
         return EXIT_RUNAWAY if isinstance(error, RunawayAgent) else EXIT_SIMULATION_FAILED
     except KeyboardInterrupt:
         if bar:

@@ -11,6 +11,11 @@ lag of the held reference, dv/dt = (v_ref − v)/τ, integrated exactly between 
 
 Because v is always a convex combination of speeds within the limit, |v| never exceeds 0.3 m/s.
 The carriage does not pitch: `pitch` is 0 and the sonar beam angles are constant (§7).
+
+With a `surface` (an open ceiling, the analogue of the sea surface) the sub-carriage cannot go
+beyond it: a step that would end past it ends at it with the transversal velocity zeroed while the
+demand pushes on (`at_surface`), the same rule as the vehicle's. The tank's sides are walls instead
+(a solid ceiling in the terrain): reaching one is a collision, not a stop.
 """
 
 from __future__ import annotations
@@ -71,9 +76,13 @@ class Carriage:
     """
 
     def __init__(self, params: CarriageParams | None = None, x: float = 0.0, z: float = 0.0,
-                 vz: float = 0.0) -> None:
+                 vz: float = 0.0, surface: float | None = None) -> None:
         self.params = params or CarriageParams()
         limit = self.params.max_transversal_speed
+        if surface is not None and not (math.isfinite(surface) and z >= surface):
+            raise ValueError(f"the carriage starts beyond its surface (z {z:g} m < {surface!r} m)")
+        self.surface = None if surface is None else float(surface)
+        self.at_surface = self.surface is not None and float(z) == self.surface
         self._x, self._z = float(x), float(z)
         self._vz = float(np.clip(vz, -limit, limit))
         self._demand = 0.0
@@ -126,6 +135,11 @@ class Carriage:
             self._samples += 1
         self._advance(end - self.time)
         self.time = end
+        if self.surface is not None:
+            self.at_surface = self._z <= self.surface
+            if self.at_surface:
+                self._z = self.surface
+                self._vz = max(self._vz, 0.0)
         return self.state
 
     def _advance(self, span: float) -> None:

@@ -199,6 +199,17 @@ class Terrain:
         """Absolute slope (degrees from horizontal) of each segment of the bed profile."""
         return np.degrees(np.arctan(np.abs(np.diff(self.profile_depth) / np.diff(self.profile_x))))
 
+    @property
+    def surface(self) -> float | None:
+        """The depth of the sea surface a plant floats at: the ceiling when it is not solid, else None."""
+        return None if self.ceiling is None or self.ceiling_solid else float(self.ceiling)
+
+    def with_ceiling(self, depth: float | None, solid: bool = False) -> "Terrain":
+        """The same bed and obstacles under another ceiling: the sea surface (`solid` False) or a wall
+        (the tank's side) at `depth`, or none (`depth` None)."""
+        return Terrain(self.profile_x, self.profile_depth, self.obstacles, ceiling=depth, name=self.name,
+                       ceiling_solid=solid)
+
     # ---------------------------------------------------------------------------------------- CSV
 
     @classmethod

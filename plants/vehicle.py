@@ -26,6 +26,18 @@ squaring with a Padé approximant; the position is then integrated with Simpson'
 
 The coefficients are Prestero's for the REMUS AUV; they stand in for the Pteroa-150, whose derivatives
 the paper does not give (see docs/plants_dynamics.md).
+
+Two physical limits the linear model does not know about are enforced on top of it:
+
+- **the sea surface** (`Vehicle(surface=0.0)`): the hull cannot rise above it. A step that would end
+  above the surface ends *at* it: the depth is held there and the vertical velocity is zero (ż = 0)
+  while the dynamics keep pushing upward; the hydrodynamic states (w, q, θ) keep following the
+  submerged model (the vehicle slides along the surface, pressed up by its pitch or its buoyancy)
+  until they turn ż downward again and the vehicle leaves the surface;
+- **the model's envelope** (`VehicleParams.max_pitch`, `max_attack_angle`): the derivatives are
+  linearised about level flight, valid at small angles of attack; past vertical (|θ| > 90°) the
+  constant-surge kinematics loop the vehicle. A step that ends outside the envelope (or with a
+  non-finite state) raises `VehicleDiverged` instead of reporting numbers that mean nothing.
 """
 
 from __future__ import annotations
@@ -130,10 +142,12 @@ class VehicleParams:
     buoyancy_excess: float = 0.0        # B − W, N
     elevator_limit: float = math.radians(25.0)       # |δe| ≤ this, rad
     elevator_rate_limit: float = math.radians(60.0)  # |dδe/dt| ≤ this, rad/s
+    max_pitch: float = math.radians(90.0)             # |θ| beyond this: outside the model, rad
+    max_attack_angle: float = math.radians(30.0)      # |atan(w/U)| beyond this: outside the model, rad
 
     def __post_init__(self) -> None:
         for name in ("surge_speed", "mass", "weight", "inertia_yy", "elevator_limit",
-                     "elevator_rate_limit"):
+                     "elevator_rate_limit", "max_pitch", "max_attack_angle"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InputError("<vehicle parameters>", 0, f"{name} must be a positive number, got {value!r}")
@@ -257,11 +271,13 @@ def limit_elevator(params: VehicleParams, current: np.ndarray | float, command: 
 
 
 def step_states(params: VehicleParams, states: np.ndarray, elevator: np.ndarray | float,
-                dt: float) -> np.ndarray:
+                dt: float, surface: float | None = None) -> np.ndarray:
     """Advance vehicle states (n × 5, columns STATE_FIELDS) by `dt` with the elevator held (rad).
 
     `elevator` is the actual (already limited) elevator angle, one per vehicle or one for all. Exact
-    for (w, q, θ); Simpson's rule for (x, z). Returns a new array; `states` is not modified.
+    for (w, q, θ); Simpson's rule for (x, z). `surface`: the sea surface's depth, or None; a depth
+    that would end above it ends at it (the module's docstring). Returns a new array; `states` is
+    not modified. The envelope is not checked here (see `envelope_violation`).
     """
     if not dt > 0:
         raise ValueError(f"dt must be positive, got {dt!r}")
@@ -284,10 +300,44 @@ def step_states(params: VehicleParams, states: np.ndarray, elevator: np.ndarray 
     out = np.empty_like(states)
     out[:, X] = states[:, X] + dt / 6 * (vx0 + 4 * vxh + vx1)
     out[:, Z] = states[:, Z] + dt / 6 * (vz0 + 4 * vzh + vz1)
+    if surface is not None:
+        out[:, Z] = np.maximum(out[:, Z], surface)
     out[:, W] = dyn1[:, 0]
     out[:, Q] = dyn1[:, 1]
     out[:, THETA] = dyn1[:, 2]
     return out
+
+
+class VehicleDiverged(RuntimeError):
+    """The vehicle's state left the envelope where its model holds (or is not finite): the run
+    cannot go on and mean anything. `time` (s) and `reason` say when and what."""
+
+    def __init__(self, time: float, reason: str) -> None:
+        self.time = float(time)
+        self.reason = reason
+        super().__init__(f"the vehicle left its model's envelope at t = {time:.2f} s: {reason} "
+                         "(docs/plants_dynamics.md, 'Envelope')")
+
+
+def envelope_violation(params: VehicleParams, state: np.ndarray) -> str | None:
+    """What is wrong with one state row (x, z, θ, w, q) against the model's envelope, or None.
+
+    Not finite; |θ| > max_pitch; |atan(w/U)| > max_attack_angle (compared as |w| > U tan(limit))."""
+    x, z, theta, w, q = (float(v) for v in state)
+    if not all(math.isfinite(v) for v in (x, z, theta, w, q)):
+        return f"the state is not finite (x {x}, z {z}, pitch {theta}, heave {w}, pitch rate {q})"
+    if abs(theta) > params.max_pitch:
+        return (f"pitch {math.degrees(theta):.1f}° is beyond ±{math.degrees(params.max_pitch):.0f}° "
+                f"(heave {w:.2f} m/s, pitch rate {math.degrees(q):.1f}°/s)")
+    if abs(w) > params.surge_speed * _tan_limit(params.max_attack_angle):
+        attack = math.degrees(math.atan2(w, params.surge_speed))
+        return (f"angle of attack {attack:.1f}° is beyond ±{math.degrees(params.max_attack_angle):.0f}° "
+                f"(pitch {math.degrees(theta):.1f}°, heave {w:.2f} m/s)")
+    return None
+
+
+def _tan_limit(angle: float) -> float:
+    return math.tan(angle) if angle < math.pi / 2 else math.inf
 
 
 def depth_rate(params: VehicleParams, states: np.ndarray) -> np.ndarray:
@@ -321,14 +371,26 @@ class Vehicle:
 
     `step(dt, elevator)` first slews the servo towards the commanded angle (rate limit, saturation),
     then holds it for the step. `pitch` and `position` are what the echo sounders need.
+
+    `surface`: the depth of the sea surface (0 in a scenario), or None for unbounded water (the
+    default, for the tests of the dynamics alone). `at_surface` says whether the last step ended
+    held at it. A step that ends outside the model's envelope raises VehicleDiverged and leaves
+    the vehicle as it was.
     """
 
     def __init__(self, params: VehicleParams | None = None, state: VehicleState | None = None,
-                 elevator: float = 0.0) -> None:
+                 elevator: float = 0.0, surface: float | None = None) -> None:
         self.params = params or VehicleParams()
         self._state = (state or VehicleState()).as_array()
         self.elevator = float(np.clip(elevator, -self.params.elevator_limit, self.params.elevator_limit))
         self.time = 0.0
+        if surface is not None and not math.isfinite(surface):
+            raise ValueError(f"surface must be a finite depth or None, got {surface!r}")
+        self.surface = None if surface is None else float(surface)
+        if self.surface is not None and self._state[Z] < self.surface:
+            raise ValueError(f"the vehicle starts above the sea surface (z {self._state[Z]:g} m < "
+                             f"{self.surface:g} m)")
+        self.at_surface = self.surface is not None and self._state[Z] == self.surface
 
     @property
     def state(self) -> VehicleState:
@@ -347,21 +409,28 @@ class Vehicle:
 
     @property
     def depth_rate(self) -> float:
-        """ż, m/s, positive when diving."""
-        return float(depth_rate(self.params, self._state)[0])
+        """ż, m/s, positive when diving; never negative while held at the surface."""
+        rate = float(depth_rate(self.params, self._state)[0])
+        return max(rate, 0.0) if self.at_surface else rate
 
     def step(self, dt: float, elevator: float) -> VehicleState:
-        """Command the elevator (rad, nose-up positive), integrate `dt` seconds, return the new state."""
-        fast = _step_one(self.params, self._state, self.elevator, elevator, dt)
+        """Command the elevator (rad, nose-up positive), integrate `dt` seconds, return the new state.
+
+        Raises VehicleDiverged when the new state is outside the model's envelope."""
+        fast = _step_one(self.params, self._state, self.elevator, elevator, dt, self.surface)
         if fast is None:   # NaN, infinities or a bad dt: the array functions say what is wrong
-            self.elevator = float(limit_elevator(self.params, self.elevator, elevator, dt))
-            self._state = step_states(self.params, self._state, self.elevator, dt)[0]
-            self.time += dt
-            return self.state
-        self.elevator, row = fast
-        self._state = np.array(row)
+            new_elevator = float(limit_elevator(self.params, self.elevator, elevator, dt))
+            row = step_states(self.params, self._state, new_elevator, dt, self.surface)[0]
+        else:
+            new_elevator, row = fast
+        problem = envelope_violation(self.params, row)
+        if problem is not None:
+            raise VehicleDiverged(self.time + dt, problem)
+        self.elevator = new_elevator
+        self._state = np.array(row, dtype=float)
         self.time += dt
-        return VehicleState(*row)
+        self.at_surface = self.surface is not None and self._state[Z] <= self.surface
+        return VehicleState(*(float(v) for v in row))
 
 
 def _clip(value: float, low: float, high: float) -> float:
@@ -372,7 +441,7 @@ def _clip(value: float, low: float, high: float) -> float:
 
 
 def _step_one(params: VehicleParams, state: np.ndarray, current: float, command: float,
-              dt: float) -> tuple[float, list[float]] | None:
+              dt: float, surface: float | None = None) -> tuple[float, list[float]] | None:
     """`limit_elevator` then `step_states` for one vehicle, bit for bit the same numbers: the two
     3 × 3 products stay numpy's (same BLAS call, same rounding); the rest is the same float
     arithmetic in the same order on Python floats (math.cos/sin give numpy's values here — the
@@ -399,5 +468,7 @@ def _step_one(params: VehicleParams, state: np.ndarray, current: float, command:
     row = [0.0] * 5
     row[X] = x0 + dt / 6 * ((u * c0 + w0 * s0) + 4 * (u * ch + w_h * sh) + (u * c1 + w1 * s1))
     row[Z] = z0 + dt / 6 * ((-u * s0 + w0 * c0) + 4 * (-u * sh + w_h * ch) + (-u * s1 + w1 * c1))
+    if surface is not None and row[Z] < surface:
+        row[Z] = surface
     row[W], row[Q], row[THETA] = w1, q1, th1
     return elevator, row

@@ -93,7 +93,7 @@ def test_elevator_saturates_and_is_rate_limited():
     vehicle = Vehicle(params)
     vehicle.step(0.1, math.radians(80))
     assert vehicle.elevator == pytest.approx(params.elevator_rate_limit * 0.1)
-    for _ in range(20):
+    for _ in range(6):    # 60°/s reaches 25° in 5 steps; longer, the open-loop pitch leaves the envelope
         vehicle.step(0.1, math.radians(80))
         assert abs(vehicle.elevator) <= params.elevator_limit + 1e-15
     assert vehicle.elevator == pytest.approx(params.elevator_limit)
@@ -136,7 +136,8 @@ def test_vehicle_exposes_pitch_and_position():
 def test_vehicle_step_is_bit_for_bit_the_array_functions():
     # Vehicle.step takes a one-vehicle fast path; its numbers must be those of
     # limit_elevator + step_states exactly (saturation, signed zeros, several dt).
-    params = VehicleParams()
+    # random states reach any attitude: open the envelope so that only the arithmetic is compared
+    params = VehicleParams(max_pitch=1e9, max_attack_angle=math.pi / 2)
     rng = np.random.default_rng(7)
     for k in range(200):
         start = VehicleState(*(rng.normal(size=5) * [100, 20, 0.5, 0.5, 0.2]))

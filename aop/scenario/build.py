@@ -86,21 +86,63 @@ def derive_seeds(seed: int) -> dict[str, np.random.SeedSequence]:
 
 # ------------------------------------------------------------------------------------------ terrain
 
+def ceiling_of(scenario: Scenario) -> tuple[str, float]:
+    """(`"surface"` or `"solid"`, depth m): `terrain.ceiling`, by default solid for the carriage (the
+    tank's side) and the sea surface for the vehicle, at `terrain.ceiling_depth_m`."""
+    section = scenario.terrain
+    kind = section.ceiling or ("solid" if scenario.plant.kind == "carriage" else "surface")
+    return kind, float(section.ceiling_depth_m)
+
+
 def make_terrain(scenario: Scenario, seed: np.random.SeedSequence) -> Terrain:
     """The scenario's sea bed: `terrain.csv` read (InputError on a bad file) or a generator called
-    with its params by name and a Generator from `terrain.seed` (when given) or `seed`."""
+    with its params by name and a Generator from `terrain.seed` (when given) or `seed`; under the
+    ceiling of `ceiling_of`, whatever the source."""
     section = scenario.terrain
+    kind, depth = ceiling_of(scenario)
     if section.csv is not None:
-        return Terrain.from_csv(section.csv, ceiling=0.0)
+        return Terrain.from_csv(section.csv).with_ceiling(depth, solid=kind == "solid")
     generator = getattr(terrain_models, str(section.generator))
     rng = np.random.default_rng(section.seed if section.seed is not None else seed)
     try:
-        return generator(rng, **dict(section.params))
+        generated = generator(rng, **dict(section.params))
     except TypeError as error:
         raise _problem(scenario, ("terrain", "params"),
                        f"not a parameter of the {section.generator!r} generator ({error})") from None
     except ValueError as error:
         raise _problem(scenario, ("terrain", "params"), str(error)) from None
+    return generated.with_ceiling(depth, solid=kind == "solid")
+
+
+# ------------------------------------------------------------------------------------------- course
+
+COURSE_END_FRACTION = 0.05
+"""The course ends at most this fraction of the terrain's length before its last x."""
+COURSE_CAP_FACTOR = 2.0
+"""The hard cap of a course run: this many times the time the course takes at the forward speed."""
+
+
+def course_end_of(scenario: Scenario, terrain: Terrain) -> float:
+    """The x the plant must pass for `duration_s = "course"`: the terrain's last x less the sonar's
+    maximum range, the range capped at COURSE_END_FRACTION of the terrain's length."""
+    first, last = terrain.x_range
+    return last - min(scenario.sonar.max_range_m, COURSE_END_FRACTION * (last - first))
+
+
+def resolve_duration(scenario: Scenario, terrain: Terrain, speed: float) -> tuple[float, float | None]:
+    """(duration s, course end x or None): `duration_s`, or for "course" its hard cap
+    COURSE_CAP_FACTOR × (course end − start x) / `speed` and the course end. A start at or beyond
+    the course end is a located RunInputError."""
+    from aop.scenario.schema import COURSE
+
+    if scenario.duration_s != COURSE:
+        return float(scenario.duration_s), None
+    end = course_end_of(scenario, terrain)
+    start = scenario.plant.x_m
+    if not start < end:
+        raise _problem(scenario, ("duration_s",), f"the course ends at x = {end:g} m (the terrain's end less "
+                                                  f"the sonar range), but the plant starts at x = {start:g} m")
+    return COURSE_CAP_FACTOR * (end - start) / speed, end
 
 
 # ------------------------------------------------------------------------------------------ network
@@ -229,6 +271,11 @@ class World:
         self.hull_radius = plant.hull_radius_m
         x0 = plant.x_m
         z0 = float(terrain.top_depth(x0)) - plant.altitude_m
+        if terrain.ceiling is not None and not z0 > terrain.ceiling:
+            raise _problem(scenario, ("plant", "altitude_m"),
+                           f"{plant.altitude_m:g} m above the bed puts the start at z = {z0:g} m, not below "
+                           f"the {'wall' if terrain.ceiling_solid else 'sea surface'} at "
+                           f"z = {terrain.ceiling:g} m (terrain.ceiling_depth_m)")
         theta0 = math.radians(plant.pitch_deg)
         nav = scenario.navigation
         nav_params = dict(nav.params)
@@ -243,7 +290,7 @@ class World:
                 raise _problem(scenario, ("plant", "vehicle"), getattr(error, "message", str(error))) from None
             self.period = section.autopilot_period_s
             state = VehicleState(x=x0, z=z0, theta=theta0)
-            self.vehicle: Vehicle | None = Vehicle(params, state)
+            self.vehicle: Vehicle | None = Vehicle(params, state, surface=terrain.surface)
             self.autopilot: PitchAutopilot | None = PitchAutopilot(gains)
             self.carriage: Carriage | None = None
             self.speed = params.surge_speed
@@ -265,7 +312,7 @@ class World:
                 raise _problem(scenario, ("plant", "carriage"), getattr(error, "message", str(error))) from None
             self.period = section.control_period_s
             self.vehicle, self.autopilot = None, None
-            self.carriage = Carriage(params_c, x0, z0)
+            self.carriage = Carriage(params_c, x0, z0, surface=terrain.surface)
             self.speed = section.forward_speed_m_s
             encoder = EncoderNoise(position_std=nav.depth_noise_std_m, velocity_std=nav.speed_noise_std_m_s)
             self._encoders = WheelEncoders(encoder, np.random.default_rng(seeds["navigation"]))
@@ -284,7 +331,10 @@ class World:
         self._mounts = self.sonar.mount_angles_deg.copy()
         self._max_ranges = tuple(t.max_range for t in self.sonar.transducers)
         self.steps = 0
-        capacity = int(math.ceil(scenario.duration_s / self.period)) + 2
+        self.duration_s, self.course_end = resolve_duration(scenario, terrain, self.speed)
+        self.trace = None           # the run's Trace, for the `surface` events (build sets it)
+        self.at_surface = False
+        capacity = int(math.ceil(self.duration_s / self.period)) + 2
         self._rec = np.empty((capacity, 4))
         self._record()
         self.collided = False
@@ -333,7 +383,18 @@ class World:
             self._navigate()
         self._record()
         x, z = self.position
+        plant = self.vehicle or self.carriage
+        if plant.at_surface != self.at_surface:
+            self.at_surface = plant.at_surface
+            if self.trace is not None:
+                self.trace.emit("surface", time=_r(self.time), x=_r(x),
+                                change="reached" if self.at_surface else "left")
         self._check_collision(math.hypot(x - x_before, z - z_before))
+
+    @property
+    def course_passed(self) -> bool:
+        """Whether a course run is over: the plant's x has passed `course_end` (False without one)."""
+        return self.course_end is not None and self.position[0] >= self.course_end
 
     def _navigate(self) -> None:
         if self.vehicle is not None:
@@ -563,6 +624,11 @@ class BuiltSystem:
     faults: Any = None          # the FaultInjector (aop.scenario.faults): its summary() is the run's faults
 
     @property
+    def duration_s(self) -> float:
+        """How long the run may last (s): `duration_s`, or a course run's hard cap."""
+        return self.world.duration_s
+
+    @property
     def pilot(self) -> Any:
         """The pilot's environment (its state log and working memory), or None."""
         return self.environments.get("pilot")
@@ -642,8 +708,11 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     sample_every = max(1, int(round(float(pilot_period) / world.period)))
     pilot_env = environments.get("pilot")
 
+    world.trace = kernel.trace
+
     def world_clock():
-        """The sea: advance the plant every period, ping at the sonar period, sample, stop at a collision."""
+        """The sea: advance the plant every period, ping at the sonar period, sample, stop at a
+        collision or at the end of a course."""
         k = 0
         while True:
             world.advance_to(kernel.now)
@@ -652,6 +721,9 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
                 if kernel.trace is not None:
                     kernel.trace.emit("collision", x=_r(x), z=_r(z))
                 yield halt("collision")
+                return
+            if world.course_passed:
+                yield halt("course")
                 return
             if k % world.ping_every == 0:
                 yield from port.inform("sonar", "ping", world.ping())

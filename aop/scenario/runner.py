@@ -36,7 +36,8 @@ from aop.scenario.build import BuiltSystem, build
 from aop.scenario.schema import Scenario
 
 TRACE_KINDS = frozenset({"send", "receive", "belief", "forget", "commit", "refuse", "drop", "done",
-                         "action", "state", "pilot", "sample", "collision", "fault", "deadline_miss"})
+                         "action", "state", "pilot", "sample", "collision", "fault", "deadline_miss",
+                         "surface"})
 """The event kinds a run's trace holds (agent level); every other kind is dropped before encoding."""
 
 SUMMARY_KEYS = ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "distance_m",
@@ -74,6 +75,15 @@ class RunawayAgent(RunFailure):
         super().__init__(report)
         self.agent = agent
         self.action = action
+
+
+class PlantDiverged(RunFailure):
+    """The plant left the envelope where its model holds (plants.vehicle.VehicleDiverged): what the
+    run would report past that point means nothing, so it stops with this error. `time` (s)."""
+
+    def __init__(self, report: str, time: float):
+        super().__init__(report)
+        self.time = time
 
 
 class AgentTrace(Trace):
@@ -179,7 +189,7 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
 def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
     """Run the kernel in slices of PROGRESS_INTERVAL_S simulated seconds up to the duration; after
     each slice look for a partial deadlock (aop.runtime.deadlock) and raise SimulationDeadlock."""
-    duration = built.scenario.duration_s
+    duration = built.duration_s
     kernel = built.kernel
     t = 0.0
     while t < duration:
@@ -202,6 +212,7 @@ def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
 
 def _run_slice(kernel: Any, until: float) -> Any:
     """`kernel.run(until=...)`, a failed process turned into the RunFailure that says what failed."""
+    from aop.plants.vehicle import VehicleDiverged
     from aop.runtime import ProcessFailed
     from aop.runtime.errors import RunawayAction
 
@@ -209,6 +220,8 @@ def _run_slice(kernel: Any, until: float) -> Any:
         return kernel.run(until=until)
     except ProcessFailed as error:
         cause = error.original
+        if isinstance(cause, VehicleDiverged):
+            raise PlantDiverged(str(cause), cause.time) from error
         if isinstance(cause, RunawayAction):
             raise RunawayAgent(f"runaway agent at t={error.time:.6g} s: {cause}", cause.agent, cause.action) from error
         raise RunFailure(f"the simulation failed: {error}") from error

@@ -32,6 +32,10 @@ TerrainGenerator = Literal["smooth", "steep", "tank"]
 SonarConfig = Literal["sim", "tank1", "tank2", "tank3"]
 GuidanceMode = Literal["tf1", "pursuit", "cooperative"]
 MapperMode = Literal["ideal", "logodds"]
+CeilingKind = Literal["surface", "solid"]
+
+COURSE = "course"
+"""The `duration_s` that flies the terrain to its end (aop.scenario.build.course_of)."""
 
 # Beam directions in degrees from the body z axis (down, 0°) toward the x axis (forward, 90°); 180° is
 # up. "sim" is Fig. 3's four echo sounders. The tank configurations are section 7's: 1 = forward,
@@ -122,6 +126,11 @@ class TerrainSection:
     params: Mapping[str, Param] = _params("Generator parameters, by the generator's argument names (length, ...)")
     csv: Path | None = option(None, doc="Terrain CSV file `x,depth`, relative to the scenario file",
                               must_exist=True)
+    ceiling: CeilingKind | None = option(None, doc="What lies above the water: the sea surface (the plant "
+                                                   "floats there) or a solid wall (reaching it is a collision); "
+                                                   "none: solid for the carriage (the tank's side), the surface "
+                                                   "for the vehicle", what="ceiling")
+    ceiling_depth_m: float = option(0.0, doc="Depth of the ceiling (the surface or the wall)", unit="m")
 
     @classmethod
     def invariants(cls, values: Mapping[str, object]) -> Iterable[tuple[KeyPath, str]]:
@@ -376,6 +385,16 @@ def _faults(builder: Builder, value: object, path: KeyPath) -> object:
     return INVALID if any(f is INVALID for f in faults) else tuple(faults)
 
 
+def _duration(builder: Builder, value: object, path: KeyPath) -> object:
+    """A positive number of seconds, or "course"."""
+    if value == COURSE:
+        return COURSE
+    if isinstance(value, str):
+        return builder.error(path, f"expected a number, got string {value!r}; or \"{COURSE}\" to fly "
+                                   "the terrain to its end")
+    return builder.convert(float, {"gt": 0}, value, path)
+
+
 # -- the scenario ----------------------------------------------------------------------------------------
 
 # Setting one of these keys through an override removes the keys it excludes, so `--terrain CSV`
@@ -395,7 +414,9 @@ class Scenario:
     name: str = option(doc="Scenario name (the summary's `scenario`)")
     description: str = option("", doc="What the scenario reproduces")
     seed: int = option(0, doc="Root seed of every random draw", ge=0)
-    duration_s: float = option(doc="Simulated time to run", unit="s", gt=0)
+    duration_s: float | str = option(doc="Simulated time to run, or \"course\": until the plant has passed the "
+                                         "terrain's end less the sonar range (docs/scenarios.md)", unit="s",
+                                     convert=_duration)
     plant: PlantSection = option(doc="The plant")
     terrain: TerrainSection = option(doc="The sea bed")
     sonar: SonarSection = option(default_factory=SonarSection, doc="The echo sounders")
@@ -563,7 +584,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
 __all__ = [
     "AgentSpec", "CarriageParams", "FaultSpec", "GuidanceSection", "MapperSection", "NavigationSection",
-    "NetworkSection", "PlantSection", "ProcessorSpec", "SONAR_CONFIGS", "Scenario", "ScenarioError",
+    "COURSE", "NetworkSection", "PlantSection", "ProcessorSpec", "SONAR_CONFIGS", "Scenario", "ScenarioError",
     "SonarSection", "SteerableBeam", "TerrainSection", "VehicleParams", "bundled_agents_dir",
     "load_scenario", "parse_scenario",
 ]
