@@ -1,7 +1,8 @@
 """`aop run SCENARIO` (and `aop-run`): run a scenario, print a short summary, write outputs.
 
-    aop run SCENARIO [--terrain CSV] [--seed N] [--duration S] [--fault SPEC]... [--trace OUT.jsonl]
-                     [--summary OUT.json] [--rerun OUT.rrd [--spawn]] [--no-progress]
+    aop run SCENARIO [--terrain CSV] [--seed N] [--duration S|course] [--set KEY=VALUE]...
+                     [--fault SPEC]... [--trace OUT.jsonl] [--summary OUT.json] [--rerun OUT.rrd [--spawn]]
+                     [--no-progress]
     aop run --list
 
 SCENARIO is a scenario TOML file or the name of a bundled one. Exit status 0 when the run finished
@@ -42,13 +43,15 @@ def _seed(text: str) -> int:
     return value
 
 
-def _duration(text: str) -> float:
+def _duration(text: str) -> float | str:
+    if text == "course":
+        return text
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds or 'course', got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds or 'course', got {text!r}")
     return value
 
 
@@ -64,7 +67,10 @@ def register(subparsers) -> None:
     parser.add_argument("--list", action="store_true", help="print the bundled scenario names and exit")
     parser.add_argument("--terrain", metavar="CSV", help="replace the terrain by a CSV file (header x,depth)")
     parser.add_argument("--seed", type=_seed, metavar="N", help="root seed (non-negative integer)")
-    parser.add_argument("--duration", type=_duration, metavar="S", help="simulated seconds to run")
+    parser.add_argument("--duration", type=_duration, metavar="S", help="simulated seconds to run, or 'course': "
+                             "until the plant has passed the terrain's end (docs/scenarios.md)")
+    parser.add_argument("--set", action="append", default=[], dest="settings", metavar="KEY=VALUE",
+                        help="set a scenario key (repeatable), e.g. guidance.z0_m=8 or terrain.seed=7")
     parser.add_argument("--fault", action="append", metavar="SPEC", help="inject a fault (repeatable): kill:AGENT@T, drop:A->B:P, delay:A->B:S, "
                              "sonar:BEAM:dropout:P, sonar:BEAM:stuck@T (docs/faults.md)")
     parser.add_argument("--trace", metavar="OUT.jsonl", help="write the trace (JSON Lines)")
@@ -114,11 +120,12 @@ def run_command(args: argparse.Namespace) -> int:
     if args.terrain is not None and not Path(args.terrain).is_file():
         problems.append(f"error: --terrain {args.terrain}: no such file")
     problems.extend(_output_problems(args))
+    settings = _settings(args, problems)
     if problems:
         return report_errors(problems)
     try:
         scenario = load(args.scenario)
-        overrides: dict[str, object] = {}
+        overrides: dict[str, object] = dict(settings)
         if args.seed is not None:
             overrides["seed"] = args.seed
         if args.duration is not None:
@@ -130,6 +137,34 @@ def run_command(args: argparse.Namespace) -> int:
     except ScenarioError as error:
         return report_errors([p.render() for p in error.problems])
     return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError, FaultSpecError))
+
+
+# The keys that have their own flag: a --set of one of them too would be ambiguous.
+_FLAG_KEYS = {"seed": "seed", "duration_s": "duration", "terrain.csv": "terrain"}
+
+
+def _settings(args: argparse.Namespace, problems: list[str]) -> dict[str, object]:
+    """The --set KEY=VALUE overrides, read as `aop sweep --set` reads them (aop.sweep.plan's
+    parse_setting) but with exactly one value each; problems are appended as `error: ...` lines."""
+    from aop.sweep.plan import SweepError, parse_setting
+
+    settings: dict[str, object] = {}
+    for text in args.settings:
+        try:
+            key, values = parse_setting(text)
+        except SweepError as error:
+            problems.extend(error.problems)
+            continue
+        if len(values) != 1:
+            problems.append(f"error: --set {key}: aop run takes one value, got {len(values)} "
+                            f"(a list is written [a, b]; several runs are 'aop sweep')")
+        elif key in settings:
+            problems.append(f"error: --set {key}: given twice")
+        elif key in _FLAG_KEYS and getattr(args, _FLAG_KEYS[key]) is not None:
+            problems.append(f"error: --set {key}: also given as --{_FLAG_KEYS[key]}; give one")
+        else:
+            settings[key] = values[0]
+    return settings
 
 
 def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
@@ -203,23 +238,49 @@ def _number(value, spec: str) -> str:
     return "-" if value is None else format(value, spec)
 
 
+def _fault_line(fault: dict) -> str:
+    """`kill:mapper@5 (acted at 5.0 s; processes_killed 6)`: a fault, when it acted and its counters."""
+    acted = fault.get("activated_at")
+    counters = [f"{k} {v}" for k, v in fault.items()
+                if k in ("lost", "delayed", "missed", "stuck_pings", "processes_killed")]
+    when = "never acted" if acted is None else f"acted at {_number(acted, '.1f')} s"
+    return f"{fault['spec']} ({'; '.join([when, *counters])})"
+
+
 def format_summary(summary: dict) -> str:
-    """A few aligned lines for a person: outcome, clearance, altitude, fluttering, states, messages."""
+    """A few aligned lines for a person: outcome, surfacing, clearance, altitude, pitch, course,
+    fluttering, states, faults, messages."""
     n = summary
     if n["collided"]:
         outcome = f"COLLIDED at t = {_number(n['collision_time_s'], '.1f')} s"
     else:
         outcome = "no collision"
+    if n.get("surfaced"):
+        surface = f"SURFACED: {_number(n['surface_time_s'], '.1f')} s at the sea surface"
+    else:
+        surface = "never surfaced"
+    percentiles = [n.get(f"altitude_p{p}_m") for p in ("05", "50", "95")]
+    spread = "no sample in water" if percentiles[0] is None else \
+        "p05 / p50 / p95 " + " / ".join(_number(v, ".2f") for v in percentiles) + " m in water"
+    course = "-" if n.get("course_fraction") is None else \
+        f"{100 * n['course_fraction']:.0f} % of the terrain's length flown"
     states = ", ".join(f"{k} {_number(v, '.1f')} s" for k, v in n["state_time_s"].items()) or "-"
+    faults = [_fault_line(f) for f in n.get("faults") or ()]
     rows = [
         ("scenario", f"{n['scenario']} (seed {n['seed']})"),
         ("outcome", f"{outcome} after {_number(n['sim_time_s'], '.1f')} s, "
                     f"{_number(n['distance_m'], '.1f')} m travelled"),
+        ("surface", surface),
         ("min clearance", f"{_number(n['min_clearance_m'], '.2f')} m"),
         ("mean altitude", f"{_number(n['mean_altitude_m'], '.2f')} m "
                           f"(rms error {_number(n['altitude_rms_error_m'], '.2f')} m)"),
+        ("altitude", spread),
+        ("max pitch", f"{_number(n.get('max_pitch_deg'), '.1f')} deg"),
+        ("course", course),
         ("pitch reversals", str(n["pitch_reversals"])),
         ("time per state", states),
+        ("faults", faults[0] if faults else "none"),
+        *(("", line) for line in faults[1:]),
         ("messages", f"{n['messages']} ({n['deadline_misses']} deadline misses)"),
         ("realtime factor", f"{_number(n['realtime_factor'], '.0f')}x ({_number(n['wall_time_s'], '.2f')} s wall)"),
     ]

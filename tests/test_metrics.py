@@ -205,7 +205,13 @@ def test_summary_holds_the_design_keys_it_can_compute():
     summary = summarize(t, t, z, pitch, altitude=flat_altitude, distance=flat_distance, reference_altitude_m=8.0,
                         states=["q0", "q1", "q0"], state_times=[0.0, 20.0, 35.0], hull_radius_m=0.3)
     assert set(summary) == {"sim_time_s", "distance_m", "collided", "collision_time_s", "min_clearance_m",
-                            "mean_altitude_m", "altitude_rms_error_m", "pitch_reversals", "state_time_s"}
+                            "mean_altitude_m", "altitude_rms_error_m", "pitch_reversals", "state_time_s",
+                            "surfaced", "surface_time_s", "altitude_p05_m", "altitude_p50_m",
+                            "altitude_p95_m", "max_pitch_deg", "course_fraction"}
+    assert summary["max_pitch_deg"] == pytest.approx(4.0, rel=1e-3)
+    assert summary["altitude_p05_m"] == summary["altitude_p95_m"] == pytest.approx(10.0)
+    assert summary["surfaced"] is False and summary["surface_time_s"] == 0.0
+    assert summary["course_fraction"] is None
     assert summary["sim_time_s"] == pytest.approx(60.0)
     assert summary["distance_m"] == pytest.approx(60.0)
     assert summary["collided"] is False and summary["collision_time_s"] is None

@@ -16,7 +16,7 @@ which each was entered. docs/metrics.md defines every metric and justifies the f
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -124,6 +124,68 @@ def distance_travelled(x: ArrayLike, z: ArrayLike) -> float:
     return float(np.sum(np.hypot(np.diff(x), np.diff(z))))
 
 
+def at_surface(z: ArrayLike, surface_depth_m: float | None) -> NDArray[np.bool_]:
+    """Which samples are held at the sea surface: z at or above `surface_depth_m` (the plant clamps its
+    depth to exactly that value there); all False without a surface."""
+    (z,) = _samples(z)
+    if surface_depth_m is None:
+        return np.zeros(z.shape, dtype=bool)
+    return z <= surface_depth_m
+
+
+def surface_time(t: ArrayLike, z: ArrayLike, surface_depth_m: float | None) -> float:
+    """Seconds at the surface: the sum of the intervals [t_i, t_i+1] that start at a sample at the
+    surface, i.e. from each arrival (the first sample held there) to the departure (the first sample
+    below it) or the end of the run."""
+    t, z = _samples(t, z)
+    _check_times(t)
+    held = at_surface(z, surface_depth_m)
+    return float(np.sum(np.diff(t)[held[:-1]]))
+
+
+def in_water(x: ArrayLike, z: ArrayLike, altitude: Clearance, surface_depth_m: float | None
+             ) -> NDArray[np.bool_]:
+    """Which samples are in the water: not at the surface and with a positive altitude (not on or
+    inside the bed, an obstacle or a solid ceiling)."""
+    x, z = _samples(x, z)
+    return ~at_surface(z, surface_depth_m) & (_clearance(altitude, x, z) > 0.0)
+
+
+def altitude_percentiles(x: ArrayLike, z: ArrayLike, altitude: Clearance, surface_depth_m: float | None,
+                         percents: Sequence[float] = (5.0, 50.0, 95.0)) -> list[float | None]:
+    """The `percents` percentiles of the altitude over the samples in water (numpy's linear
+    interpolation between order statistics); None for each when no sample is in water."""
+    x, z = _samples(x, z)
+    values = _clearance(altitude, x, z)[in_water(x, z, altitude, surface_depth_m)]
+    if values.size == 0:
+        return [None for _ in percents]
+    return [float(v) for v in np.percentile(values, list(percents))]
+
+
+def max_pitch_deg(pitch_rad: ArrayLike) -> float:
+    """The largest |pitch| over the run, in degrees."""
+    (pitch,) = _samples(pitch_rad)
+    return float(np.degrees(np.max(np.abs(pitch))))
+
+
+def course_fraction(x: ArrayLike, course_x: tuple[float, float]) -> float:
+    """The fraction of the terrain's length [x_first, x_last] that the run's x interval [min x, max x]
+    covers: 0 when it lies outside the terrain, 1 when it spans all of it."""
+    (x,) = _samples(x)
+    first, last = float(course_x[0]), float(course_x[1])
+    if not last > first:
+        raise ValueError(f"a course needs x_last > x_first, got {course_x!r}")
+    covered = min(float(np.max(x)), last) - max(float(np.min(x)), first)
+    return float(min(1.0, max(0.0, covered / (last - first))))
+
+
+def signed_min_clearance(x: ArrayLike, z: ArrayLike, clearance: Clearance) -> float:
+    """The smallest signed clearance over the run (m): the distance to the nearest solid surface,
+    negative for a sample inside solid (how deep it went in)."""
+    x, z = _samples(x, z)
+    return float(np.min(_clearance(clearance, x, z)))
+
+
 def state_time(states: Sequence[str], times: ArrayLike, end: float) -> dict[str, float]:
     """Seconds spent in each maneuver state: `states[i]` holds from `times[i]` until `times[i + 1]`
     (the last until `end`). The values sum to `end - times[0]`; an empty log gives `{}`.
@@ -150,29 +212,104 @@ def state_time(states: Sequence[str], times: ArrayLike, end: float) -> dict[str,
 def summarize(t: ArrayLike, x: ArrayLike, z: ArrayLike, pitch_rad: ArrayLike, *, altitude: Clearance,
               distance: Clearance, reference_altitude_m: float, states: Sequence[str] = (),
               state_times: ArrayLike = (), hull_radius_m: float = 0.0,
-              min_swing_rad: float = DEFAULT_MIN_SWING_RAD) -> dict[str, object]:
+              min_swing_rad: float = DEFAULT_MIN_SWING_RAD, clearance: Clearance | None = None,
+              surface_depth_m: float | None = None,
+              course_x: tuple[float, float] | None = None) -> dict[str, object]:
     """The DESIGN.md section 6 summary keys that follow from a trajectory and its state log.
 
     Returns `sim_time_s` (the last sample's time), `distance_m`, `collided`, `collision_time_s`
     (None when not collided), `min_clearance_m`, `mean_altitude_m`, `altitude_rms_error_m`,
-    `pitch_reversals` and `state_time_s` (state → seconds until `sim_time_s`). The metrics cover the
-    whole recording: the runner stops recording at a collision. The remaining summary keys
-    (scenario, seed, wall time, messages, deadline misses, faults, trace hash) come from the runner.
+    `pitch_reversals`, `state_time_s` (state → seconds until `sim_time_s`), `surfaced`,
+    `surface_time_s`, `altitude_p05_m`, `altitude_p50_m`, `altitude_p95_m`, `max_pitch_deg` and, with
+    `course_x` (the terrain's first and last x), `course_fraction` (else None). `clearance`: the
+    signed clearance (negative inside solid); when given, `min_clearance_m` is its minimum, so a
+    sample inside solid can never show a positive minimum — else the unsigned `distance`'s.
+    `surface_depth_m`: the sea surface's depth, or None. The metrics cover the whole recording: the
+    runner stops recording at a collision. The remaining summary keys (scenario, seed, wall time,
+    messages, deadline misses, faults, trace hash) come from the runner.
     """
     t, x, z, pitch = _samples(t, x, z, pitch_rad)
     collided, when = collision(t, x, z, altitude, distance, hull_radius_m)
     end = float(t[-1])
+    p05, p50, p95 = altitude_percentiles(x, z, altitude, surface_depth_m)
     return {
         "sim_time_s": end,
         "distance_m": distance_travelled(x, z),
         "collided": collided,
         "collision_time_s": when,
-        "min_clearance_m": min_clearance(x, z, distance),
+        "min_clearance_m": signed_min_clearance(x, z, clearance) if clearance is not None
+        else min_clearance(x, z, distance),
         "mean_altitude_m": mean_altitude(t, x, z, altitude),
         "altitude_rms_error_m": altitude_rms_error(t, x, z, altitude, reference_altitude_m),
         "pitch_reversals": pitch_reversals(pitch, min_swing_rad),
         "state_time_s": state_time(list(states), state_times, end),
+        "surfaced": bool(np.any(at_surface(z, surface_depth_m))),
+        "surface_time_s": surface_time(t, z, surface_depth_m),
+        "altitude_p05_m": p05,
+        "altitude_p50_m": p50,
+        "altitude_p95_m": p95,
+        "max_pitch_deg": max_pitch_deg(pitch),
+        "course_fraction": course_fraction(x, course_x) if course_x is not None else None,
     }
+
+
+# Slack for comparing floats computed along different paths (interpolated times, percentiles).
+_SLACK = 1e-9
+
+
+def contradictions(summary: Mapping[str, object], *, hull_radius_m: float,
+                   max_pitch_deg_limit: float | None = None,
+                   course_length_m: float | None = None) -> list[str]:
+    """Every way in which the summary's keys contradict each other (docs/metrics.md, "Consistency");
+    [] for a consistent summary. The rules:
+
+    1. `collided` ⇔ `min_clearance_m` ≤ `hull_radius_m` (the signed clearance) ⇔ `collision_time_s`
+       is not None, and then `collision_time_s` ≤ `sim_time_s`;
+    2. not `collided` ⇒ `mean_altitude_m` ≥ `min_clearance_m` > `hull_radius_m`;
+    3. `surface_time_s` in [0, `sim_time_s`], and not `surfaced` ⇒ `surface_time_s` = 0;
+    4. the altitude percentiles are all None or all numbers, positive, p05 ≤ p50 ≤ p95, and
+       `min_clearance_m` ≤ p05 (in water the clearance never exceeds the altitude);
+    5. `max_pitch_deg` in [0, `max_pitch_deg_limit`] (the model's envelope, when given);
+    6. `course_fraction` in [0, 1] and, with `course_length_m`, `distance_m` ≥ its share of it."""
+    s = summary
+    found: list[str] = []
+    collided, clearance, when, end = s["collided"], s["min_clearance_m"], s["collision_time_s"], s["sim_time_s"]
+    if clearance is not None and collided != (clearance <= hull_radius_m):
+        found.append(f"collided is {collided} but min_clearance_m {clearance:.6g} m is "
+                     f"{'above' if clearance > hull_radius_m else 'at or below'} the hull radius {hull_radius_m:g} m")
+    if collided != (when is not None):
+        found.append(f"collided is {collided} but collision_time_s is {when}")
+    if when is not None and when > end + _SLACK:
+        found.append(f"collision_time_s {when:.6g} s is after the end of the run ({end:.6g} s)")
+    mean = s["mean_altitude_m"]
+    if not collided and clearance is not None and mean is not None and mean < clearance - _SLACK:
+        found.append(f"no collision, but mean_altitude_m {mean:.6g} m is below min_clearance_m {clearance:.6g} m")
+    surface = s["surface_time_s"]
+    if not 0.0 <= surface <= end + _SLACK:
+        found.append(f"surface_time_s {surface:.6g} s is outside [0, sim_time_s = {end:.6g} s]")
+    if not s["surfaced"] and surface != 0.0:
+        found.append(f"surfaced is false but surface_time_s is {surface:.6g} s")
+    percentiles = [s["altitude_p05_m"], s["altitude_p50_m"], s["altitude_p95_m"]]
+    if any(p is None for p in percentiles):
+        if not all(p is None for p in percentiles):
+            found.append(f"altitude percentiles partly missing: {percentiles}")
+    else:
+        p05, p50, p95 = percentiles
+        if not 0.0 < p05 <= p50 <= p95:
+            found.append(f"altitude percentiles not positive and ordered: {percentiles}")
+        if clearance is not None and clearance > p05 + _SLACK:
+            found.append(f"min_clearance_m {clearance:.6g} m exceeds altitude_p05_m {p05:.6g} m")
+    pitch = s["max_pitch_deg"]
+    if pitch is None or pitch < 0 or (max_pitch_deg_limit is not None and pitch > max_pitch_deg_limit + _SLACK):
+        found.append(f"max_pitch_deg {pitch} is outside [0, {max_pitch_deg_limit}]")
+    fraction = s["course_fraction"]
+    if fraction is not None:
+        if not 0.0 <= fraction <= 1.0:
+            found.append(f"course_fraction {fraction} is outside [0, 1]")
+        elif course_length_m is not None and s["distance_m"] < fraction * course_length_m - 1e-6:
+            found.append(f"distance_m {s['distance_m']:.6g} m is shorter than the course covered "
+                         f"({fraction:.6g} of {course_length_m:g} m)")
+    return found
 
 
 def _samples(*arrays: ArrayLike) -> list[NDArray[np.float64]]:

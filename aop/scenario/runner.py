@@ -43,7 +43,10 @@ TRACE_KINDS = frozenset({"send", "receive", "belief", "forget", "commit", "refus
 SUMMARY_KEYS = ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "distance_m",
                 "collided", "collision_time_s", "min_clearance_m", "mean_altitude_m",
                 "altitude_rms_error_m", "pitch_reversals", "messages", "deadline_misses",
-                "state_time_s", "faults", "trace_sha256")
+                "state_time_s", "faults", "trace_sha256", "surfaced", "surface_time_s", "altitude_p05_m",
+                "altitude_p50_m", "altitude_p95_m", "max_pitch_deg", "course_fraction")
+NEW_SUMMARY_KEYS = SUMMARY_KEYS[SUMMARY_KEYS.index("surfaced"):]
+"""The keys that make every failure visible (docs/metrics.md); also columns of a sweep's rows."""
 
 PROGRESS_INTERVAL_S = 1.0    # simulated seconds between progress reports
 
@@ -237,7 +240,13 @@ def summarize_run(built: BuiltSystem, trace: Trace, wall_time_s: float) -> dict[
                           altitude=terrain.altitude, distance=terrain.distance,
                           reference_altitude_m=scenario.guidance.z0_m,
                           states=[s for _, s in states], state_times=[t for t, _ in states],
-                          hull_radius_m=scenario.plant.hull_radius_m)
+                          hull_radius_m=scenario.plant.hull_radius_m, clearance=terrain.clearance,
+                          surface_depth_m=terrain.surface, course_x=terrain.x_range)
+    problems = metrics.contradictions(m, hull_radius_m=scenario.plant.hull_radius_m,
+                                      max_pitch_deg_limit=_pitch_limit_deg(world),
+                                      course_length_m=terrain.x_range[1] - terrain.x_range[0])
+    if problems:   # a metric that disagrees with another is a bug, never a result
+        raise RunFailure("the run's summary contradicts itself: " + "; ".join(problems))
     sim_time = float(m["sim_time_s"])
     summary: dict[str, Any] = {
         "scenario": scenario.name,
@@ -251,8 +260,14 @@ def summarize_run(built: BuiltSystem, trace: Trace, wall_time_s: float) -> dict[
         "deadline_misses": built.system.deadline_misses,
         "faults": built.faults.summary() if built.faults is not None else [],
         "trace_sha256": trace.sha256(),
+        **{k: m[k] for k in NEW_SUMMARY_KEYS},
     }
     return {key: _json_ready(summary[key]) for key in SUMMARY_KEYS}
+
+
+def _pitch_limit_deg(world: Any) -> float:
+    """The largest |pitch| the plant's model allows (deg): the vehicle's envelope, 0 for the carriage."""
+    return math.degrees(world.vehicle.params.max_pitch) if world.vehicle is not None else 0.0
 
 
 def _json_ready(value: Any) -> Any:

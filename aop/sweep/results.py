@@ -29,7 +29,9 @@ WALL_TIME_COLUMNS = ("wall_time_s", "realtime_factor")
 
 SUMMARY_COLUMNS = ("sim_time_s", "wall_time_s", "realtime_factor", "distance_m", "collided",
                    "collision_time_s", "min_clearance_m", "mean_altitude_m", "altitude_rms_error_m",
-                   "pitch_reversals", "messages", "deadline_misses", "faults", "trace_sha256")
+                   "pitch_reversals", "messages", "deadline_misses", "faults", "trace_sha256",
+                   "surfaced", "surface_time_s", "altitude_p05_m", "altitude_p50_m", "altitude_p95_m",
+                   "max_pitch_deg", "course_fraction")
 """The summary keys a row holds besides `scenario`, `seed` and the flattened `state_time_s`."""
 
 STATES = ("q0", "q1", "q2", "q3")
@@ -43,7 +45,7 @@ def ok_row(spec: RunSpec, summary: Mapping[str, Any]) -> dict[str, Any]:
     """The row of a finished run: the spec's columns, status "ok", the summary flattened."""
     row = _spec_columns(spec, "ok", None)
     for key in SUMMARY_COLUMNS:
-        value = summary[key]
+        value = summary.get(key)   # a summary of an older version lacks the newest keys: None
         row[key] = json.dumps(value) if key == "faults" else value
     state_time = dict(summary["state_time_s"])
     for state in [*STATES, *sorted(set(state_time) - set(STATES))]:

@@ -6,7 +6,8 @@
 Rows with the same `set.*` values form one group, in the order the groups first appear. A group's
 statistics use its successful runs only (failed runs are counted apart); the standard deviation is
 the sample one (n − 1), None for a single run. `collided` is a rate: the fraction of runs that
-collided. A metric a run did not produce (None) is left out of that metric's statistics.
+collided, `surfaced` likewise. A metric a run did not produce (None) is left out of that metric's
+statistics.
 """
 
 from __future__ import annotations
@@ -17,11 +18,15 @@ from typing import Any, Iterable, Mapping
 
 from aop.sweep.results import is_number
 
-TABLE_METRICS = ("collided", "min_clearance_m", "mean_altitude_m", "altitude_rms_error_m",
+TABLE_METRICS = ("collided", "surfaced", "min_clearance_m", "altitude_p05_m", "mean_altitude_m",
+                 "altitude_rms_error_m", "max_pitch_deg", "surface_time_s", "course_fraction",
                  "pitch_reversals", "realtime_factor")
-"""The metrics of the table, in column order (`collided` as a rate)."""
+"""The metrics of the table, in column order (`collided` and `surfaced` as rates)."""
 
-_HEADINGS = {"collided": "collided rate", "realtime_factor": "realtime factor*"}
+RATE_METRICS = frozenset({"collided", "surfaced"})
+"""Boolean metrics, shown as the fraction of runs for which they hold."""
+
+_HEADINGS = {"collided": "collided rate", "surfaced": "surfaced rate", "realtime_factor": "realtime factor*"}
 
 
 @dataclass(frozen=True)
@@ -71,7 +76,7 @@ def summary_table(rows: Iterable[Mapping[str, Any]],
         stats = {}
         for metric in metrics:
             values = [r.get(metric) for r in ok]
-            if metric == "collided":
+            if metric in RATE_METRICS:
                 values = [float(v) for v in values if isinstance(v, bool)]
             stats[metric] = stat(v for v in values if is_number(v))
         table.append(SettingSummary(settings_of[key], len(members), len(members) - len(ok), stats))
@@ -96,8 +101,9 @@ def format_stat(s: Stat, metric: str) -> str:
     """`mean ± std` with a precision fit for the metric; `-` when there is no value."""
     if s.mean is None:
         return "-"
-    digits = 0 if metric in ("realtime_factor",) else 1 if metric == "pitch_reversals" else 2 \
-        if metric == "collided" else 3
+    digits = 0 if metric in ("realtime_factor",) else 1 if metric in ("pitch_reversals", "max_pitch_deg",
+                                                                      "surface_time_s") else 2 \
+        if metric in RATE_METRICS or metric == "course_fraction" else 3
     text = f"{s.mean:.{digits}f}"
     return f"{text} ± {s.std:.{digits}f}" if s.std is not None else text
 
