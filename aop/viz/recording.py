@@ -346,7 +346,7 @@ def record_scenario(scenario: Any, path: str | os.PathLike, **options: Any) -> P
     try:
         built = build(sc, AgentTrace())
         recorder.attach(built)
-        result = built.kernel.run(until=sc.duration_s)
+        result = built.kernel.run(until=built.duration_s)   # a course run: its hard cap
         if result.reason is StopReason.DEADLOCK:
             raise RecordingError(f"the simulation deadlocked: {result.message}")
     except BaseException:
