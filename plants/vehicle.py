@@ -391,6 +391,7 @@ class Vehicle:
             raise ValueError(f"the vehicle starts above the sea surface (z {self._state[Z]:g} m < "
                              f"{self.surface:g} m)")
         self.at_surface = self.surface is not None and self._state[Z] == self.surface
+        self._heave_limit = self.params.surge_speed * _tan_limit(self.params.max_attack_angle)
 
     @property
     def state(self) -> VehicleState:
@@ -423,9 +424,12 @@ class Vehicle:
             row = step_states(self.params, self._state, new_elevator, dt, self.surface)[0]
         else:
             new_elevator, row = fast
-        problem = envelope_violation(self.params, row)
-        if problem is not None:
-            raise VehicleDiverged(self.time + dt, problem)
+        # the common case in two comparisons (NaN fails them too); the message only when it fails
+        if not (abs(row[THETA]) <= self.params.max_pitch and abs(row[W]) <= self._heave_limit
+                and abs(row[Q]) < math.inf and abs(row[X]) < math.inf and abs(row[Z]) < math.inf):
+            problem = envelope_violation(self.params, row)
+            if problem is not None:
+                raise VehicleDiverged(self.time + dt, problem)
         self.elevator = new_elevator
         self._state = np.array(row, dtype=float)
         self.time += dt

@@ -152,3 +152,23 @@ def test_plot_summary_writes_a_png(tmp_path, constructed_rows):
     path = plot_summary(summary_table(constructed_rows), tmp_path / "sweep.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert os.listdir(tmp_path) == ["sweep.png"]
+
+
+def test_the_world_keys_are_columns_and_surfaced_is_a_rate():
+    specs = plan("tank-test4", seeds=[0, 1, 2])
+    world = [{"surfaced": s == 1, "surface_time_s": 12.0 if s == 1 else 0.0, "altitude_p05_m": 2.0 + s,
+              "altitude_p50_m": 3.0, "altitude_p95_m": 4.0, "max_pitch_deg": 10.0 * s,
+              "course_fraction": 0.5} for s in range(3)]
+    rows = [ok_row(spec, _summary(spec.seed, 1.0, False, {"q0": 20.0}) | extra)
+            for spec, extra in zip(specs, world)]
+    assert all(rows[1][k] == v for k, v in world[1].items())
+    [line] = summary_table(rows)
+    assert line.metrics["surfaced"].mean == pytest.approx(1 / 3)
+    assert line.metrics["max_pitch_deg"].mean == pytest.approx(10.0)
+    assert line.metrics["surface_time_s"].mean == pytest.approx(4.0)
+    assert line.metrics["course_fraction"].mean == pytest.approx(0.5)
+    header = format_table([line]).splitlines()[0]
+    for heading in ("surfaced rate", "altitude_p05_m", "max_pitch_deg", "surface_time_s", "course_fraction"):
+        assert heading in header
+    old = ok_row(specs[0], _summary(0, 1.0, False, {"q0": 20.0}))    # a summary without the keys
+    assert old["surfaced"] is None and old["course_fraction"] is None
