@@ -271,7 +271,8 @@ def format_summary(summary: dict) -> str:
         ("outcome", f"{outcome} after {_number(n['sim_time_s'], '.1f')} s, "
                     f"{_number(n['distance_m'], '.1f')} m travelled"),
         ("surface", surface),
-        ("min clearance", f"{_number(n['min_clearance_m'], '.2f')} m"),
+        ("min clearance", f"{_number(n['min_clearance_m'], '.2f')} m"
+                          + (f" (hull radius {_number(n['hull_radius_m'], '.2f')} m)" if "hull_radius_m" in n else "")),
         ("mean altitude", f"{_number(n['mean_altitude_m'], '.2f')} m "
                           f"(rms error {_number(n['altitude_rms_error_m'], '.2f')} m)"),
         ("altitude", spread),

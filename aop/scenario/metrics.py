@@ -257,11 +257,12 @@ def summarize(t: ArrayLike, x: ArrayLike, z: ArrayLike, pitch_rad: ArrayLike, *,
 _SLACK = 1e-9
 
 
-def contradictions(summary: Mapping[str, object], *, hull_radius_m: float,
+def contradictions(summary: Mapping[str, object], *, hull_radius_m: float | None = None,
                    max_pitch_deg_limit: float | None = None,
                    course_length_m: float | None = None) -> list[str]:
     """Every way in which the summary's keys contradict each other (docs/metrics.md, "Consistency");
-    [] for a consistent summary. The rules:
+    [] for a consistent summary. `hull_radius_m` defaults to the summary's own key of that name
+    (a run's summary carries it). The rules:
 
     1. `collided` ⇔ `min_clearance_m` ≤ `hull_radius_m` (the signed clearance) ⇔ `collision_time_s`
        is not None, and then `collision_time_s` ≤ `sim_time_s`;
@@ -272,6 +273,8 @@ def contradictions(summary: Mapping[str, object], *, hull_radius_m: float,
     5. `max_pitch_deg` in [0, `max_pitch_deg_limit`] (the model's envelope, when given);
     6. `course_fraction` in [0, 1] and, with `course_length_m`, `distance_m` ≥ its share of it."""
     s = summary
+    if hull_radius_m is None:
+        hull_radius_m = float(s["hull_radius_m"])
     found: list[str] = []
     collided, clearance, when, end = s["collided"], s["min_clearance_m"], s["collision_time_s"], s["sim_time_s"]
     if clearance is not None and collided != (clearance <= hull_radius_m):

@@ -43,8 +43,8 @@ TRACE_KINDS = frozenset({"send", "receive", "belief", "forget", "commit", "refus
 SUMMARY_KEYS = ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "distance_m",
                 "collided", "collision_time_s", "min_clearance_m", "mean_altitude_m",
                 "altitude_rms_error_m", "pitch_reversals", "messages", "deadline_misses",
-                "state_time_s", "faults", "trace_sha256", "surfaced", "surface_time_s", "altitude_p05_m",
-                "altitude_p50_m", "altitude_p95_m", "max_pitch_deg", "course_fraction")
+                "state_time_s", "faults", "trace_sha256", "hull_radius_m", "surfaced", "surface_time_s",
+                "altitude_p05_m", "altitude_p50_m", "altitude_p95_m", "max_pitch_deg", "course_fraction")
 NEW_SUMMARY_KEYS = SUMMARY_KEYS[SUMMARY_KEYS.index("surfaced"):]
 """The keys that make every failure visible (docs/metrics.md); also columns of a sweep's rows."""
 
@@ -260,6 +260,7 @@ def summarize_run(built: BuiltSystem, trace: Trace, wall_time_s: float) -> dict[
         "deadline_misses": built.system.deadline_misses,
         "faults": built.faults.summary() if built.faults is not None else [],
         "trace_sha256": trace.sha256(),
+        "hull_radius_m": scenario.plant.hull_radius_m,
         **{k: m[k] for k in NEW_SUMMARY_KEYS},
     }
     return {key: _json_ready(summary[key]) for key in SUMMARY_KEYS}

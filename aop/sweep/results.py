@@ -30,7 +30,7 @@ WALL_TIME_COLUMNS = ("wall_time_s", "realtime_factor")
 SUMMARY_COLUMNS = ("sim_time_s", "wall_time_s", "realtime_factor", "distance_m", "collided",
                    "collision_time_s", "min_clearance_m", "mean_altitude_m", "altitude_rms_error_m",
                    "pitch_reversals", "messages", "deadline_misses", "faults", "trace_sha256",
-                   "surfaced", "surface_time_s", "altitude_p05_m", "altitude_p50_m", "altitude_p95_m",
+                   "hull_radius_m", "surfaced", "surface_time_s", "altitude_p05_m", "altitude_p50_m", "altitude_p95_m",
                    "max_pitch_deg", "course_fraction")
 """The summary keys a row holds besides `scenario`, `seed` and the flattened `state_time_s`."""
 
