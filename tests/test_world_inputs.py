@@ -181,3 +181,25 @@ def test_seed_does_not_change_a_pinned_terrain_but_terrain_seed_does():
     assert np.array_equal(same.profile_depth, reference.profile_depth)
     assert not np.array_equal(other.profile_depth[: min(other.profile_depth.size, reference.profile_depth.size)],
                               reference.profile_depth[: min(other.profile_depth.size, reference.profile_depth.size)])
+
+
+def test_the_printed_summary_shows_surfacing_and_faults():
+    from aop.cli_run import format_summary
+
+    summary = {"scenario": "s", "seed": 1, "sim_time_s": 100.0, "distance_m": 99.0, "collided": False,
+               "collision_time_s": None, "min_clearance_m": 8.0, "hull_radius_m": 0.3,
+               "mean_altitude_m": 10.0, "altitude_rms_error_m": 1.0, "pitch_reversals": 3,
+               "state_time_s": {"q0": 100.0}, "messages": 10, "deadline_misses": 0,
+               "realtime_factor": 100.0, "wall_time_s": 1.0, "surfaced": True, "surface_time_s": 42.5,
+               "altitude_p05_m": 9.0, "altitude_p50_m": 10.0, "altitude_p95_m": 12.0,
+               "max_pitch_deg": 26.5, "course_fraction": 0.95,
+               "faults": [{"spec": "kill:mapper@5", "kind": "kill", "activated_at": 5.0, "processes_killed": 6},
+                          {"spec": "drop:sonar->pilot:0.3", "kind": "drop", "activated_at": None, "lost": 0}]}
+    text = format_summary(summary)
+    assert "SURFACED: 42.5 s at the sea surface" in text
+    assert "kill:mapper@5 (acted at 5.0 s; processes_killed 6)" in text
+    assert "drop:sonar->pilot:0.3 (never acted; lost 0)" in text
+    assert "p05 / p50 / p95 9.00 / 10.00 / 12.00 m in water" in text and "26.5 deg" in text
+    assert "(hull radius 0.30 m)" in text
+    quiet = format_summary(summary | {"surfaced": False, "surface_time_s": 0.0, "faults": []})
+    assert "never surfaced" in quiet and "faults           none" in quiet
