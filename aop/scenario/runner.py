@@ -37,13 +37,16 @@ from aop.scenario.schema import Scenario
 
 TRACE_KINDS = frozenset({"send", "receive", "belief", "forget", "commit", "refuse", "drop", "done",
                          "action", "state", "pilot", "sample", "collision", "fault", "deadline_miss",
-                         "mailbox_overflow", "tick_work_exceeded"})
+                         "mailbox_overflow", "tick_work_exceeded", "surface"})
 """The event kinds a run's trace holds (agent level); every other kind is dropped before encoding."""
 
 SUMMARY_KEYS = ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "distance_m",
                 "collided", "collision_time_s", "min_clearance_m", "mean_altitude_m",
                 "altitude_rms_error_m", "pitch_reversals", "messages", "deadline_misses",
-                "state_time_s", "faults", "trace_sha256")
+                "state_time_s", "faults", "trace_sha256", "hull_radius_m", "surfaced", "surface_time_s",
+                "altitude_p05_m", "altitude_p50_m", "altitude_p95_m", "max_pitch_deg", "course_fraction")
+NEW_SUMMARY_KEYS = SUMMARY_KEYS[SUMMARY_KEYS.index("surfaced"):]
+"""The keys that make every failure visible (docs/metrics.md); also columns of a sweep's rows."""
 
 PROGRESS_INTERVAL_S = 1.0    # simulated seconds between progress reports
 
@@ -75,6 +78,15 @@ class RunawayAgent(RunFailure):
         super().__init__(report)
         self.agent = agent
         self.action = action
+
+
+class PlantDiverged(RunFailure):
+    """The plant left the envelope where its model holds (plants.vehicle.VehicleDiverged): what the
+    run would report past that point means nothing, so it stops with this error. `time` (s)."""
+
+    def __init__(self, report: str, time: float):
+        super().__init__(report)
+        self.time = time
 
 
 class AgentTrace(Trace):
@@ -180,7 +192,7 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
 def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
     """Run the kernel in slices of PROGRESS_INTERVAL_S simulated seconds up to the duration; after
     each slice look for a partial deadlock (aop.runtime.deadlock) and raise SimulationDeadlock."""
-    duration = built.scenario.duration_s
+    duration = built.duration_s
     kernel = built.kernel
     t = 0.0
     while t < duration:
@@ -203,6 +215,7 @@ def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
 
 def _run_slice(kernel: Any, until: float) -> Any:
     """`kernel.run(until=...)`, a failed process turned into the RunFailure that says what failed."""
+    from aop.plants.vehicle import VehicleDiverged
     from aop.runtime import ProcessFailed
     from aop.runtime.errors import RunawayAction
 
@@ -210,6 +223,8 @@ def _run_slice(kernel: Any, until: float) -> Any:
         return kernel.run(until=until)
     except ProcessFailed as error:
         cause = error.original
+        if isinstance(cause, VehicleDiverged):
+            raise PlantDiverged(str(cause), cause.time) from error
         if isinstance(cause, RunawayAction):
             raise RunawayAgent(f"runaway agent at t={error.time:.6g} s: {cause}", cause.agent, cause.action) from error
         raise RunFailure(f"the simulation failed: {error}") from error
@@ -225,7 +240,13 @@ def summarize_run(built: BuiltSystem, trace: Trace, wall_time_s: float) -> dict[
                           altitude=terrain.altitude, distance=terrain.distance,
                           reference_altitude_m=scenario.guidance.z0_m,
                           states=[s for _, s in states], state_times=[t for t, _ in states],
-                          hull_radius_m=scenario.plant.hull_radius_m)
+                          hull_radius_m=scenario.plant.hull_radius_m, clearance=terrain.clearance,
+                          surface_depth_m=terrain.surface, course_x=terrain.x_range)
+    problems = metrics.contradictions(m, hull_radius_m=scenario.plant.hull_radius_m,
+                                      max_pitch_deg_limit=_pitch_limit_deg(world),
+                                      course_length_m=terrain.x_range[1] - terrain.x_range[0])
+    if problems:   # a metric that disagrees with another is a bug, never a result
+        raise RunFailure("the run's summary contradicts itself: " + "; ".join(problems))
     sim_time = float(m["sim_time_s"])
     summary: dict[str, Any] = {
         "scenario": scenario.name,
@@ -239,8 +260,15 @@ def summarize_run(built: BuiltSystem, trace: Trace, wall_time_s: float) -> dict[
         "deadline_misses": built.system.deadline_misses,
         "faults": built.faults.summary() if built.faults is not None else [],
         "trace_sha256": trace.sha256(),
+        "hull_radius_m": scenario.plant.hull_radius_m,
+        **{k: m[k] for k in NEW_SUMMARY_KEYS},
     }
     return {key: _json_ready(summary[key]) for key in SUMMARY_KEYS}
+
+
+def _pitch_limit_deg(world: Any) -> float:
+    """The largest |pitch| the plant's model allows (deg): the vehicle's envelope, 0 for the carriage."""
+    return math.degrees(world.vehicle.params.max_pitch) if world.vehicle is not None else 0.0
 
 
 def _json_ready(value: Any) -> Any:
