@@ -641,15 +641,15 @@ def parse_scenario(text: str, path: str | Path = "<string>") -> Scenario:
         line, message = toml_error_position(error, text)
         raise ScenarioError([Problem(source, line, "", f"invalid TOML: {message}")]) from None
     except RecursionError:
-        raise ScenarioError([Problem(source, line_deeper_than(text, MAX_TOML_DEPTH), "", _TOO_DEEP)]) from None
+        raise ScenarioError([Problem(source, line_deeper_than(text, MAX_TOML_DEPTH), "", TOO_DEEP)]) from None
     if _nesting(raw) > MAX_TOML_DEPTH:
-        raise ScenarioError([Problem(source, line_deeper_than(text, MAX_TOML_DEPTH), "", _TOO_DEEP)])
+        raise ScenarioError([Problem(source, line_deeper_than(text, MAX_TOML_DEPTH), "", TOO_DEEP)])
     return _validate(raw, source, base_dir, locate_keys(text))
 
 
 MAX_TOML_DEPTH = 16
 """Tables and arrays nest at most this deep in a scenario (the format itself needs 5)."""
-_TOO_DEEP = f"invalid TOML: tables or arrays nested more than {MAX_TOML_DEPTH} deep"
+TOO_DEEP = f"invalid TOML: tables or arrays nested more than {MAX_TOML_DEPTH} deep"
 
 
 def _nesting(value: object, depth: int = 0) -> int:

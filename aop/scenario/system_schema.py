@@ -39,8 +39,10 @@ from pathlib import Path
 from types import MappingProxyType, SimpleNamespace
 from typing import Any, Literal
 
-from aop.scenario.schema import NetworkSection
-from aop.scenario.toml_locate import KeyPath, format_key_path, line_of, locate_keys, toml_error_position
+from aop.scenario.schema import MAX_TOML_DEPTH, TOO_DEEP, NetworkSection
+from aop.input_files import read_input
+from aop.scenario.toml_locate import (KeyPath, format_key_path, line_deeper_than, line_of, locate_keys,
+                                       toml_error_position)
 from aop.scenario.validation import (INVALID, Builder, Param, Problem, ScenarioError, internal, option,
                                      toml_type_name)
 
@@ -302,8 +304,8 @@ def is_system_scenario(path: str | Path) -> bool:
     """Whether the file at `path` is TOML whose top-level `kind` is "system" (False when it cannot
     be read or parsed: the vehicle-scenario loader then reports the problem)."""
     try:
-        raw = tomllib.loads(Path(path).read_bytes().decode("utf-8").removeprefix("\ufeff"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        raw = tomllib.loads(read_input(path).decode("utf-8").removeprefix("\ufeff"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return False
     return raw.get("kind") == SYSTEM_KIND
 
@@ -318,6 +320,8 @@ def parse_system(text: str, path: str | Path = "<string>") -> SystemScenario:
     except tomllib.TOMLDecodeError as error:
         line, message = toml_error_position(error, text)
         raise ScenarioError([Problem(source, line, "", f"invalid TOML: {message}")]) from None
+    except RecursionError:
+        raise ScenarioError([Problem(source, line_deeper_than(text, MAX_TOML_DEPTH), "", TOO_DEEP)]) from None
     lines = locate_keys(text)
     builder = Builder(lines, source, base_dir)
     if "inject" in raw and isinstance(raw["inject"], dict):   # [inject] instead of [[inject]]
@@ -335,7 +339,7 @@ def load_system(path: str | Path) -> SystemScenario:
     """Read and validate the system scenario at `path` (UTF-8 TOML). Raises ScenarioError."""
     source = str(path)
     try:
-        data = Path(path).read_bytes()
+        data = read_input(path)
     except OSError as error:
         raise ScenarioError([Problem(source, 0, "", f"cannot read the scenario: {error.strerror or error}")]) from None
     try:
