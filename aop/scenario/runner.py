@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from aop.outputs import AtomicFile as _AtomicFile
 from aop.runtime import StopReason, Trace
 from aop.runtime.deadlock import find_partial_deadlock
 from aop.scenario import metrics
@@ -102,29 +102,6 @@ class RunResult:
     states: list[tuple[float, str]]
     built: BuiltSystem
     trace: AgentTrace = field(repr=False)
-
-
-class _AtomicFile:
-    """A binary file written under a temporary name beside `path`, renamed into place by `commit`."""
-
-    def __init__(self, path: str | os.PathLike[str]):
-        self.path = Path(path)
-        folder = self.path.parent if str(self.path.parent) else Path(".")
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
-        except OSError as error:  # name the file the user asked for, not our temporary one
-            raise OSError(error.errno, error.strerror, str(self.path)) from None
-        self.tmp = Path(tmp)
-        self.file = os.fdopen(fd, "wb")
-
-    def commit(self) -> None:
-        self.file.close()
-        os.replace(self.tmp, self.path)
-
-    def discard(self) -> None:
-        if not self.file.closed:
-            self.file.close()
-        self.tmp.unlink(missing_ok=True)
 
 
 def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | None = None,

@@ -18,10 +18,10 @@ import io
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
+from aop.outputs import AtomicFile
 from aop.sweep.plan import RunSpec, SweepError
 
 WALL_TIME_COLUMNS = ("wall_time_s", "realtime_factor")
@@ -111,38 +111,12 @@ def check_output_path(path: str | os.PathLike[str]) -> list[str]:
     return []
 
 
-class AtomicOutput:
-    """A file written under a temporary name beside `path` and renamed into place by `commit`.
-
-    The temporary file is created at once, so an unwritable folder fails (OSError naming `path`)
-    before a sweep starts; `discard` removes it, leaving an older file of that name untouched.
-    """
+class AtomicOutput(AtomicFile):
+    """A file written under a temporary name beside `path` (`tmp`, filled by name) and renamed into
+    place by `commit` (aop.outputs.AtomicFile's rules: refused targets, the user's umask, cleanup)."""
 
     def __init__(self, path: str | os.PathLike[str]):
-        self.path = Path(path)
-        folder = self.path.parent if str(self.path.parent) else Path(".")
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
-        except OSError as error:   # name the file asked for, not the temporary one
-            raise OSError(error.errno, error.strerror, str(self.path)) from None
-        os.close(fd)
-        self.tmp = Path(tmp)
-
-    def commit(self) -> None:
-        """Move the written temporary file to `path` (atomic on one file system), with the mode a
-        newly created file gets (mkstemp's is private to the user)."""
-        os.chmod(self.tmp, 0o666 & ~_umask())
-        os.replace(self.tmp, self.path)
-
-    def discard(self) -> None:
-        """Remove the temporary file (nothing if it was committed)."""
-        self.tmp.unlink(missing_ok=True)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+        super().__init__(path, stream=False)
 
 
 def write_results(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> Path:

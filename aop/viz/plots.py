@@ -23,12 +23,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
+
+from aop.outputs import AtomicFile
 
 KINDS = ("trajectory", "pitch", "ranges", "state")
 STATE_NAMES = {"q0": "q0 terrain following", "q1": "q1 survey", "q2": "q2 attention",
@@ -313,19 +314,17 @@ def expand_kinds(kinds: Iterable[str]) -> list[str]:
     return list(KINDS) if "all" in wanted else [k for k in KINDS if k in wanted]
 
 
-def _render_png(fig, path: Path) -> Path:
-    """Render `fig` to a temporary PNG beside `path` (a hidden name); returns the temporary path."""
+def _render_png(fig, path: Path) -> AtomicFile:
+    """Render `fig` to a temporary PNG beside `path` (aop.outputs.AtomicFile); returns it, uncommitted."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     FigureCanvasAgg(fig)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    os.close(fd)
+    output = AtomicFile(path, stream=False)
     try:
-        fig.savefig(tmp, format="png")
-        os.chmod(tmp, 0o644)
+        fig.savefig(output.tmp, format="png")
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        output.discard()
         raise
-    return Path(tmp)
+    return output
 
 
 def _save_pngs(figures: Mapping[str, Any], paths: Mapping[str, Path]) -> None:
@@ -333,16 +332,17 @@ def _save_pngs(figures: Mapping[str, Any], paths: Mapping[str, Path]) -> None:
 
     A failure while rendering removes the temporary files; a failure while renaming also removes
     the PNGs already renamed by this call, so no PNG of this call is left behind either way."""
-    temporary: dict[str, Path] = {}
+    temporary: dict[str, AtomicFile] = {}
     placed: list[Path] = []
     try:
         for kind, fig in figures.items():
             temporary[kind] = _render_png(fig, paths[kind])
-        for kind, tmp in temporary.items():
-            os.replace(tmp, paths[kind])
-            placed.append(paths[kind])
+        for kind, output in temporary.items():
+            placed.append(output.commit())
     except BaseException:
-        for path in (*temporary.values(), *placed):
+        for output in temporary.values():
+            output.discard()
+        for path in placed:
             path.unlink(missing_ok=True)
         raise
 

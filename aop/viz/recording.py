@@ -27,11 +27,12 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from aop.outputs import AtomicFile, OutputError
 
 TIMELINE = "sim_time"
 """The timeline every entity is logged on: simulated seconds since the start of the run."""
@@ -96,9 +97,11 @@ class RunRecorder:
         folder = self.path.parent if str(self.path.parent) else Path(".")
         if not folder.is_dir():
             raise RecordingError(f"{self.path}: no such folder {folder}")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
-        os.close(fd)
-        self._tmp = Path(tmp)
+        try:
+            self._output = AtomicFile(self.path, stream=False)
+        except OutputError as error:
+            raise RecordingError(f"{self.path}: {error.strerror}") from None
+        self._tmp = self._output.tmp
         self.grid_every_s = grid_every_s
         self.trail_every_s = trail_every_s
         self.util_every_s = util_every_s
@@ -143,8 +146,7 @@ class RunRecorder:
             self._log_trails(force=True)
         self.rec.flush()
         self.rec.disconnect()
-        os.chmod(self._tmp, 0o644)
-        os.replace(self._tmp, self.path)
+        self._output.commit()
         return self.path
 
     def abort(self) -> None:
@@ -152,7 +154,7 @@ class RunRecorder:
         if not self._closed:
             self._closed = True
             self.rec.disconnect()
-        self._tmp.unlink(missing_ok=True)
+        self._output.discard()
 
     # ------------------------------------------------------------------------------------- events
 
