@@ -69,6 +69,8 @@ def register(subparsers) -> None:
     parser.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording (docs/recording.md)")
     parser.add_argument("--spawn", action="store_true", help="open the rerun viewer on the recording")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    from aop.scenario import trust
+    trust.add_arguments(parser)
     parser.set_defaults(func=run_command)
 
 
@@ -126,7 +128,14 @@ def run_command(args: argparse.Namespace) -> int:
             scenario = scenario.with_overrides(overrides)
     except ScenarioError as error:
         return report_errors([p.render() for p in error.problems])
-    return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError, FaultSpecError))
+    from aop import outputs
+    from aop.scenario import trust
+    problems = outputs.check_distinct({f"--{flag}": getattr(args, flag) for flag in ("trace", "summary", "rerun")},
+                                      outputs.inputs_of(scenario))
+    if problems:
+        return report_errors(problems)
+    with trust.allowing(args.bindings):
+        return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError, FaultSpecError))
 
 
 def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:

@@ -45,6 +45,8 @@ def register(subparsers) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--table", action="store_true", help="print the metrics by setting (mean ± std)")
     parser.add_argument("--plot", metavar="OUT.png", help="draw the metrics by setting to a PNG")
+    from aop.scenario import trust
+    trust.add_arguments(parser)
     parser.set_defaults(func=sweep_command)
 
 
@@ -89,20 +91,24 @@ def parse_arguments(args: argparse.Namespace) -> tuple[dict, list[str]]:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Run `aop sweep` with parsed `args`; returns the exit status."""
-    from aop.scenario import ScenarioError, load
+    from aop import outputs
+    from aop.scenario import ScenarioError, load, trust
     from aop.sweep.plan import SweepError, plan
 
     inputs, problems = parse_arguments(args)
     try:   # the flags' problems and the plan's are reported together
         scenario = load(args.scenario)
-        specs = plan(scenario, seeds=inputs["seeds"] or [scenario.seed], settings=inputs["settings"],
-                     terrains=args.terrains or None)
+        with trust.allowing(args.bindings):   # the runs carry what is allowed to their workers
+            specs = plan(scenario, seeds=inputs["seeds"] or [scenario.seed], settings=inputs["settings"],
+                         terrains=args.terrains or None)
     except ScenarioError as error:
         return report_errors(problems + [p.render() for p in error.problems])
     except SweepError as error:
         return report_errors(list(dict.fromkeys(problems + error.problems)))
+    problems.extend(outputs.check_distinct({"--out": args.out, "--plot": args.plot},
+                                           [*outputs.inputs_of(scenario), *args.terrains]))
     if problems:
-        return report_errors(problems)
+        return report_errors(list(dict.fromkeys(problems)))
     return _sweep(specs, args, inputs["workers"])
 
 

@@ -57,13 +57,15 @@ def _temporary_pattern(name: str) -> re.Pattern[str]:
     return re.compile(rf"\.{re.escape(name)}\.(?P<host>[A-Za-z0-9_-]+)\.(?P<pid>\d+)\.[A-Za-z0-9_]+\.tmp")
 
 
-def check_target(path: str | os.PathLike[str]) -> None:
+def check_target(path: str | os.PathLike[str], *, folder_must_exist: bool = True) -> None:
     """Raise OutputError when `path` exists and is not a regular file (a symbolic link counts as
-    what it points to), or its folder does not exist."""
+    what it points to), or (`folder_must_exist`) its folder does not exist."""
     target = Path(path)
     try:
         mode = os.stat(target).st_mode
     except FileNotFoundError:
+        if not folder_must_exist:
+            return
         folder = target.parent if str(target.parent) else Path(".")
         if not folder.is_dir():
             raise OutputError(errno.ENOENT, f"no such folder {str(folder)!r}", str(target)) from None
@@ -166,7 +168,7 @@ class AtomicFile:
 
     def __init__(self, path: str | os.PathLike[str], *, stream: bool = True):
         self.path = Path(path)
-        check_target(self.path)
+        check_target(self.path, folder_must_exist=False)   # a missing folder: mkstemp's ENOENT
         remove_stale_temporaries(self.path)
         folder = self.path.parent if str(self.path.parent) else Path(".")
         try:
@@ -188,7 +190,7 @@ class AtomicFile:
         if self.file is not None:
             self.file.close()
         try:
-            check_target(self.path)          # still a regular file or a new path at the last moment
+            check_target(self.path, folder_must_exist=False)   # still a regular file or a new path at the last moment
             os.chmod(self.tmp, creation_mode())
             os.replace(self.tmp, self.path)
         except OutputError:
@@ -212,6 +214,15 @@ class AtomicFile:
 
 # ------------------------------------------------------------------------------ several outputs
 
+def inputs_of(scenario: object) -> list[Path]:
+    """The files a scenario run reads: the scenario file, its agents' programs, its terrain CSV."""
+    files = [Path(scenario.source)] if Path(scenario.source).is_file() else []   # type: ignore[attr-defined]
+    files += [Path(agent.program) for agent in scenario.agents.values()]   # type: ignore[attr-defined]
+    if scenario.terrain.csv is not None:   # type: ignore[attr-defined]
+        files.append(Path(scenario.terrain.csv))   # type: ignore[attr-defined]
+    return files
+
+
 def _same(a: Path, b: Path) -> bool:
     try:
         if a.exists() and b.exists():
@@ -231,7 +242,7 @@ def check_distinct(outputs: Mapping[str, str | os.PathLike[str] | None],
     sources = [Path(path) for path in inputs if path is not None]
     for i, (flag, path) in enumerate(given):
         try:
-            check_target(path)
+            check_target(path, folder_must_exist=False)   # a missing folder: found on creating it
         except OutputError as error:
             problems.append(f"error: {flag} {path}: {error.strerror}")
             continue

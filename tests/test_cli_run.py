@@ -196,7 +196,7 @@ def test_new_user_runs_sim_steep_cooperative_in_a_subprocess(tmp_path):
 
 @pytest.mark.parametrize("old,new,message", [
     ('module = "aop.agents.sonar"', 'module = "os"',
-     "agents.sonar.module: module os holds no Actions registry for agent 'sonar'"),
+     "agents.sonar.module: module 'os' is not one of the package's agent modules"),
     ("cells = 500", "cells = 100000000", "mapper.cells: must be at most 10000"),
 ])
 def test_scenario_values_that_would_crash_the_build_are_located_errors(capsys, tmp_path, old, new, message):

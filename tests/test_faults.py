@@ -237,7 +237,7 @@ def test_a_runaway_action_is_stopped_by_its_budget_and_named_exit_4(monkeypatch,
     body = body.replace('module = "aop.agents.sonar"', 'module = "runaway_sonar"\ncpu_budget_s = 0.5')
     assert "runaway_sonar" in body
     path.write_text(body, encoding="utf-8")
-    status = main(["run", str(path), "--no-progress", "--duration", "10"])
+    status = main(["run", str(path), "--no-progress", "--duration", "10", "--bindings", "runaway_sonar"])
     err = capsys.readouterr().err
     assert status == 4 and "Traceback" not in err
     assert "agent 'sonar': action 'read.echo.sounders'" in err and "budget of 0.5 s" in err

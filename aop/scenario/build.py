@@ -38,6 +38,7 @@ from aop.plants.terrain import Terrain
 from aop.plants.vehicle import Vehicle, VehicleParams, VehicleState
 from aop.runtime.bindings import registry_of
 from aop.runtime.topology import Network
+from aop.scenario import trust
 from aop.scenario.schema import Scenario
 
 SEED_STREAMS = ("terrain", "sonar", "navigation", "agents", "schedule", "faults")
@@ -538,6 +539,9 @@ def _import_module(scenario: Scenario, name: str) -> Any:
     module = scenario.agents[name].module
     if module is None:
         return None
+    refusal = trust.module_refusal(module)   # a scenario file never makes us import what it likes
+    if refusal is not None:
+        raise _problem(scenario, ("agents", name, "module"), refusal)
     try:
         loaded = importlib.import_module(module)
     except (ImportError, SyntaxError) as error:
@@ -587,6 +591,8 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     from aop.scenario.faults import FaultInjector, check_faults
 
     fault_list = check_faults(scenario, faults)
+    if unread := trust.data_file_problems(scenario):   # files that are not what they claim stay unread
+        raise RunInputError(unread)
     programs = load_programs(scenario)
     modules = {name: _import_module(scenario, name) for name in scenario.agents}
     seeds = derive_seeds(scenario.seed)

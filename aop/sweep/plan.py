@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-from aop.scenario import Scenario, ScenarioError, bundled_dir, load, parse_scenario
+from aop.scenario import Scenario, ScenarioError, bundled_dir, load, parse_scenario, trust
 
 _SEED_RANGE = re.compile(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?")
 
@@ -67,6 +67,9 @@ class RunSpec:
     terrain: str | None
     terrain_path: str | None
     name: str = field(default="")
+    bindings: tuple[str, ...] = ()
+    """Modules the user allowed (`--bindings`) when the sweep was planned; the worker allows them
+    too (aop.scenario.trust), and nothing else."""
 
     def overrides(self) -> dict[str, Any]:
         """The dotted overrides of this run, in the order they apply: base, settings, seed, terrain."""
@@ -156,18 +159,21 @@ def plan(scenario: Scenario | str | Path, *, seeds: Iterable[int],
         raise SweepError(problems + [f"error: the sweep has {runs} runs (settings x seeds x terrains); "
                                      f"it may have at most {MAX_RUNS}"])
     # Axes with problems fall back to the scenario's own value, so the rest is still checked.
+    bindings = tuple(sorted(trust.allowed_modules() - trust.REGISTERED_MODULES))
     specs = []
     for index, (setting, seed, (terrain, terrain_path)) in enumerate(itertools.product(
             grid, seed_list or [base_scenario.seed], terrain_list or [(None, None)])):
         specs.append(RunSpec(index, reference, text, base, setting, seed, terrain, terrain_path,
-                             base_scenario.name))
+                             base_scenario.name, bindings))
     # What RunSpec.load starts from, read once for the whole plan.
     original = load(reference) if text is None else parse_scenario(text, reference)
     for spec in specs:
         try:
-            original.with_overrides(spec.overrides())
+            run = original.with_overrides(spec.overrides())
         except ScenarioError as error:
             problems.extend(p.render() for p in error.problems)
+            continue
+        problems.extend(trust.render(item) for item in trust.module_problems(run))
     if problems:
         raise SweepError(problems)
     return specs

@@ -17,10 +17,12 @@ from aop.sweep.results import failed_row, ok_row
 
 def execute(spec: RunSpec) -> dict[str, Any]:
     """Run `spec` to its end (or its first collision) and return its row (aop.sweep.results)."""
+    from aop.scenario import trust
     from aop.scenario.runner import run_scenario
 
     try:
-        result = run_scenario(spec.load())
+        with trust.allowing(spec.bindings):    # what the user allowed when planning, nothing more
+            result = run_scenario(spec.load())
     except KeyboardInterrupt:
         raise
     except Exception as error:  # a failed run is a result of the sweep, recorded in its row
