@@ -76,7 +76,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return USAGE_ERROR
-    return int(args.func(args))
+    from aop.signals import terminating_as_interrupt
+    from aop.terminal import SafeStream
+
+    out, err = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = SafeStream(out), SafeStream(err)   # show a scenario's escapes, never obey them
+    try:
+        with terminating_as_interrupt() as received:
+            status = int(args.func(args))
+    finally:
+        sys.stdout, sys.stderr = out, err
+    return 128 + received.signum if received.signum is not None else status
 
 
 def run_main(argv: Sequence[str] | None = None) -> int:

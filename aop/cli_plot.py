@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -41,11 +42,19 @@ def plot_command(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")                       # files only: never open a window
     from aop.viz.plots import PlotInputError, expand_kinds, load_run, load_summary, output_paths, write_figures
 
+    from aop import outputs
+
     kinds = expand_kinds(args.kind or ["all"])
     try:
-        output_paths(args.out, kinds)
+        paths = output_paths(args.out, kinds, Path(args.trace).stem or "run")
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    # A figure never replaces a device or FIFO, nor the trace or summary it is drawn from.
+    problems = outputs.check_distinct([("--out", path) for path in paths.values()], [args.trace, args.summary])
+    if problems:
+        for line in problems:
+            print(line, file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
         run = load_run(args.trace)

@@ -118,6 +118,10 @@ def _process_exists(pid: int) -> bool:
     return True
 
 
+class OutputWriteError(OSError):
+    """Writing an output file failed (a full disk): `filename` is the target, not the temporary."""
+
+
 class _NamedWriter:
     """The temporary file's stream; an OSError from writing (ENOSPC) names the target file."""
 
@@ -129,19 +133,19 @@ class _NamedWriter:
         try:
             return self._raw.write(data)
         except OSError as error:
-            raise OSError(error.errno, error.strerror, self._target) from None
+            raise OutputWriteError(error.errno, error.strerror, self._target) from None
 
     def flush(self) -> None:
         try:
             self._raw.flush()
         except OSError as error:
-            raise OSError(error.errno, error.strerror, self._target) from None
+            raise OutputWriteError(error.errno, error.strerror, self._target) from None
 
     def close(self) -> None:
         try:
             self._raw.close()
         except OSError as error:
-            raise OSError(error.errno, error.strerror, self._target) from None
+            raise OutputWriteError(error.errno, error.strerror, self._target) from None
 
     @property
     def closed(self) -> bool:
@@ -232,13 +236,15 @@ def _same(a: Path, b: Path) -> bool:
     return os.path.realpath(a) == os.path.realpath(b)
 
 
-def check_distinct(outputs: Mapping[str, str | os.PathLike[str] | None],
+def check_distinct(outputs: Mapping[str, str | os.PathLike[str] | None]
+                   | Iterable[tuple[str, str | os.PathLike[str] | None]],
                    inputs: Iterable[str | os.PathLike[str] | None] = ()) -> list[str]:
     """`error: ...` lines for outputs that are refused (check_target), name the same file as
     another output, or name one of `inputs` (the scenario, its programs, its terrain...).
-    `outputs` maps a flag (`--trace`) to its path; None entries are skipped."""
+    `outputs` maps a flag (`--trace`) to its path, or is (flag, path) pairs; None paths are skipped."""
     problems: list[str] = []
-    given = [(flag, Path(path)) for flag, path in outputs.items() if path is not None]
+    pairs = outputs.items() if isinstance(outputs, Mapping) else outputs
+    given = [(flag, Path(path)) for flag, path in pairs if path is not None]
     sources = [Path(path) for path in inputs if path is not None]
     for i, (flag, path) in enumerate(given):
         try:

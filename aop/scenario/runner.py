@@ -28,7 +28,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from aop.outputs import AtomicFile as _AtomicFile
+from aop.outputs import AtomicFile as _AtomicFile, OutputWriteError
 from aop.runtime import StopReason, Trace
 from aop.runtime.deadlock import find_partial_deadlock
 from aop.scenario import metrics
@@ -186,6 +186,8 @@ def _run_slice(kernel: Any, until: float) -> Any:
         return kernel.run(until=until)
     except ProcessFailed as error:
         cause = error.original
+        if isinstance(cause, OutputWriteError):   # the trace could not be written (a full disk): no bug
+            raise cause from None
         if isinstance(cause, RunawayAction):
             raise RunawayAgent(f"runaway agent at t={error.time:.6g} s: {cause}", cause.agent, cause.action) from error
         raise RunFailure(f"the simulation failed: {error}") from error

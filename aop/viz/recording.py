@@ -22,6 +22,7 @@ Analytics: rerun 0.41's SDK and CLI send no usage data when the environment vari
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import shutil
@@ -33,6 +34,9 @@ from typing import Any
 import numpy as np
 
 from aop.outputs import AtomicFile, OutputError
+
+FLUSH_TIMEOUT_S = 300.0
+"""The longest wait for rerun to write a recording's last data when the run ends."""
 
 TIMELINE = "sim_time"
 """The timeline every entity is logged on: simulated seconds since the start of the run."""
@@ -144,7 +148,12 @@ class RunRecorder:
         if self.built is not None:
             self._log_utilisation(self.built.kernel.now, force=True)
             self._log_trails(force=True)
-        self.rec.flush()
+        try:   # rerun's file writer stops on a write error (a full disk); never wait for it for ever
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RuntimeError as error:
+            self.rec.disconnect()
+            raise OSError(errno.EIO, f"the recording could not be written ({error}); is the disk full?",
+                          str(self.path)) from None
         self.rec.disconnect()
         self._output.commit()
         return self.path

@@ -1,0 +1,36 @@
+"""What the command line prints is shown, never obeyed: control characters are made visible.
+
+A scenario's strings (its name, agent names, paths) and a file's lines reach the terminal in
+summaries and error messages; an escape sequence among them could retitle the window, hide text or
+rewrite the screen. `printable` turns every C0/C1 control character (but newline, tab and the
+carriage return the progress bar draws with) and the bidirectional overrides into a visible `\\xNN`
+/ `\\uNNNN` escape; `SafeStream` applies it to everything written to a text stream.
+"""
+
+from __future__ import annotations
+
+from typing import Any, TextIO
+
+_KEEP = {"\n", "\t", "\r"}
+_BIDI = [*range(0x202A, 0x202F), *range(0x2066, 0x206A)]
+_TABLE = {code: f"\\x{code:02x}" for code in [*range(0x00, 0x20), *range(0x7F, 0xA0)] if chr(code) not in _KEEP}
+_TABLE.update({code: f"\\u{code:04x}" for code in _BIDI})
+
+
+def printable(text: str) -> str:
+    """`text` with control characters and bidirectional overrides shown as escapes."""
+    return text.translate(_TABLE)
+
+
+class SafeStream:
+    """A text stream whose `write` passes `printable(text)` on; everything else is the stream's."""
+
+    def __init__(self, stream: TextIO):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        self._stream.write(printable(text))
+        return len(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
