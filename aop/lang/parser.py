@@ -23,7 +23,7 @@ import lark
 from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
-from . import ast
+from . import ast, grammar_cache
 from .diagnostics import Diagnostic, DiagnosticError, diagnostic
 from .scope import bind_names
 
@@ -395,35 +395,17 @@ def _unescape(body: str) -> str:
 # ------------------------------------------------------------------------------- the parser
 
 
-def _table_cache() -> str | bool:
-    """Where Lark may keep the LALR tables it builds (about 70 ms per process otherwise).
-
-    A file in the user's own cache folder (`AOP_CACHE_DIR`, else `$XDG_CACHE_HOME/aop`, else
-    `~/.cache/aop`), never a shared temporary folder, since Lark loads it with pickle. Lark stores a
-    hash of the grammar and options in the file and rebuilds when they differ or the file is damaged.
-    `AOP_CACHE_DIR=""` turns the cache off; so does a folder that cannot be made.
-    """
-    folder = os.environ.get("AOP_CACHE_DIR")
-    if folder is None:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        folder = os.path.join(base, "aop")
-    if not folder:
-        return False
-    try:
-        os.makedirs(folder, mode=0o700, exist_ok=True)
-    except OSError:
-        return False
-    return os.path.join(folder, f"grammar-lark{lark.__version__}-py{sys.version_info[0]}{sys.version_info[1]}.cache")
-
-
 class _Parser:
     """The cached Lark parser and its builder; parses are serialised because the builder has state."""
 
     def __init__(self) -> None:
         grammar = resources.files("aop.lang").joinpath("grammar.lark").read_text(encoding="utf-8")
         self.builder = AstBuilder()
-        self.lark = Lark(grammar, parser="lalr", lexer="contextual", keep_all_tokens=True,
-                         transformer=self.builder, maybe_placeholders=False, cache=_table_cache())
+        options = dict(parser="lalr", lexer="contextual", keep_all_tokens=True, maybe_placeholders=False)
+        # The tables come from the user's cache folder when a trusted copy is there (grammar_cache).
+        self.lark = grammar_cache.cached_lark(
+            grammar, lambda: Lark(grammar, transformer=self.builder, **options),
+            {"transformer": self.builder}, options)
         self.lock = threading.Lock()
         self.terminals = {t.name: t for t in self.lark.terminals}
         name = re.compile(self.terminals["NAME"].pattern.value)
