@@ -26,7 +26,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     sys.path.insert(0, str(HERE))
+    from common import format_header, format_row
+
     rows: list[dict] = []
+    if not args.json:
+        print(format_header(), flush=True)
     for path in sorted(HERE.glob("bench_*.py")):
         module = importlib.import_module(path.stem)
         for r in module.benchmarks(args.quick):
@@ -37,13 +41,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(rows, indent=2))
     return 0
-
-
-def format_row(r: dict) -> str:
-    text = f"{r['name']:<36} {r['value']:>14.4g} {r['unit']:<12}"
-    if r.get("anchor"):
-        text += f" vs {r['anchor']:<28} {r['anchor_value']:>12.4g}  ratio {r['ratio']:.2f}"
-    return text
 
 
 if __name__ == "__main__":
