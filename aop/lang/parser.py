@@ -9,9 +9,7 @@ checked without recursion before any recursive pass sees it. Bad input of any ki
 from __future__ import annotations
 
 import math
-import os
 import re
-import sys
 import threading
 from dataclasses import dataclass, fields, is_dataclass, replace
 from functools import lru_cache
@@ -19,7 +17,6 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import lark
 from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
