@@ -124,3 +124,11 @@ def test_a_terrain_flag_naming_another_kind_of_file_is_not_quoted(tmp_path, caps
     status = main(["run", "tank-test1", "--terrain", str(secret), *SHORT])
     err = capsys.readouterr().err
     assert status == 2 and "TOP-SECRET" not in err and "is not a .csv file" in err
+
+
+@pytest.mark.parametrize("command", ["run", "sweep"])
+def test_a_bindings_value_that_is_no_module_name_is_a_usage_error(tmp_path, capsys, command):
+    extra = ["--seeds", "0", "--out", str(tmp_path / "r.csv")] if command == "sweep" else []
+    status = main([command, "tank-test1", *extra, "--bindings", "os; rm -rf /"])
+    err = capsys.readouterr().err
+    assert status == 2 and "expected a dotted Python module name" in err and "Traceback" not in err

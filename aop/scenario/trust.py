@@ -97,9 +97,16 @@ def render(item: tuple[str, int, str]) -> str:
     return f"{path}:{line}: error: {message}" if line > 0 else f"{path}: error: {message}"
 
 
+def _module_name(text: str) -> str:
+    if not _MODULE_NAME.fullmatch(text):
+        import argparse
+        raise argparse.ArgumentTypeError(f"expected a dotted Python module name, got {text!r}")
+    return text
+
+
 def add_arguments(parser: Any) -> None:
     """The `--bindings MODULE` flag of `aop run` and `aop sweep`."""
-    parser.add_argument("--bindings", action="append", default=[], metavar="MODULE",
+    parser.add_argument("--bindings", action="append", default=[], metavar="MODULE", type=_module_name,
                         help="allow scenarios to use this Python module for an agent's primitive "
                              "actions (repeatable; the package's own agent modules are always "
                              "allowed; docs/security.md)")
