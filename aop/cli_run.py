@@ -79,7 +79,8 @@ def register(subparsers) -> None:
     parser.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording (docs/recording.md)")
     parser.add_argument("--spawn", action="store_true", help="open the rerun viewer on the recording")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    system_cli.add_arguments(parser)   # FILE.aop... | SYSTEM.toml: any agent system (docs/systems.md)
+    # FILE.aop... | SYSTEM.toml: any agent system (docs/systems.md); --bindings serves both kinds of run
+    system_cli.add_arguments(parser)
     parser.set_defaults(func=run_command)
 
 
@@ -140,7 +141,16 @@ def run_command(args: argparse.Namespace) -> int:
             scenario = scenario.with_overrides(overrides)
     except ScenarioError as error:
         return report_errors([p.render() for p in error.problems])
-    return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError, FaultSpecError))
+    from aop import outputs
+    from aop.scenario import trust
+    bindings = args.bindings or []
+    problems = trust.module_name_problems(bindings)
+    problems += outputs.check_distinct({f"--{flag}": getattr(args, flag) for flag in ("trace", "summary", "rerun")},
+                                       outputs.inputs_of(scenario))
+    if problems:
+        return report_errors(problems)
+    with trust.allowing(bindings):
+        return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError, FaultSpecError))
 
 
 # The keys that have their own flag: a --set of one of them too would be ambiguous.

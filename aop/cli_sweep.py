@@ -50,6 +50,8 @@ def register(subparsers) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--table", action="store_true", help="print the metrics by setting (mean ± std)")
     parser.add_argument("--plot", metavar="OUT.png", help="draw the metrics by setting to a PNG")
+    from aop.scenario import trust
+    trust.add_arguments(parser)
     parser.set_defaults(func=sweep_command)
 
 
@@ -114,7 +116,8 @@ def parse_duration(text: str) -> float | str | None:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Run `aop sweep` with parsed `args`; returns the exit status."""
-    from aop.scenario import ScenarioError, load
+    from aop import outputs
+    from aop.scenario import ScenarioError, load, trust
     from aop.sweep.plan import SweepError, plan
 
     from aop.system_cli import not_a_vehicle_scenario
@@ -126,14 +129,18 @@ def sweep_command(args: argparse.Namespace) -> int:
         if inputs["duration"] is not None:
             scenario = scenario.with_overrides({"duration_s": inputs["duration"]})
         terrains = [name for group in args.terrains for name in group]
-        specs = plan(scenario, seeds=inputs["seeds"] or [scenario.seed], settings=inputs["settings"],
-                     terrains=terrains or None)
+        with trust.allowing(args.bindings):   # the runs carry what is allowed to their workers
+            specs = plan(scenario, seeds=inputs["seeds"] or [scenario.seed], settings=inputs["settings"],
+                         terrains=terrains or None)
     except ScenarioError as error:
         return report_errors(problems + [p.render() for p in error.problems])
     except SweepError as error:
         return report_errors(list(dict.fromkeys(problems + error.problems)))
+    problems.extend(outputs.check_distinct({"--out": args.out, "--plot": args.plot},
+                                           [*outputs.inputs_of(scenario),
+                                            *{spec.terrain_path for spec in specs if spec.terrain_path}]))
     if problems:
-        return report_errors(problems)
+        return report_errors(list(dict.fromkeys(problems)))
     return _sweep(specs, args, inputs["workers"])
 
 

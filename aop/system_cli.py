@@ -53,7 +53,8 @@ def wants_system_run(args: argparse.Namespace) -> bool:
 
 
 def _system_flags(args: argparse.Namespace) -> list[str]:
-    return [flag for flag in ("bindings", "minds") if getattr(args, flag, None)]
+    # --bindings also allows a vehicle scenario's agent module (aop.scenario.trust): not a system flag
+    return [flag for flag in ("minds",) if getattr(args, flag, None)]
 
 
 def not_a_vehicle_scenario(path: str, command: str) -> str | None:

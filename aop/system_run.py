@@ -27,8 +27,9 @@ from aop.runtime.abcm import Performative
 from aop.runtime.deadlock import find_partial_deadlock
 from aop.runtime.errors import RuntimeModelError
 from aop.runtime.system import AgentSpec, System
+from aop.outputs import AtomicFile
 from aop.scenario.runner import (PROGRESS_INTERVAL_S, TRACE_KINDS, AgentTrace, SimulationDeadlock,
-                                 _AtomicFile, _json_ready, _run_slice)
+                                 _json_ready, _run_slice)
 from aop.scenario.system_schema import SystemScenario
 from aop.scenario.validation import Problem, ScenarioError
 from aop.system_bindings import BindingsError, registries
@@ -239,12 +240,12 @@ def run_system(scenario: SystemScenario, *, trace_path: str | Path | None = None
     RunFailure (SimulationDeadlock, RunawayAgent) when the simulation fails."""
     import json
 
-    outputs: list[_AtomicFile] = []
+    outputs: list[AtomicFile] = []
     try:
-        trace_file = _AtomicFile(trace_path) if trace_path is not None else None
+        trace_file = AtomicFile(trace_path) if trace_path is not None else None
         if trace_file is not None:
             outputs.append(trace_file)
-        summary_file = _AtomicFile(summary_path) if summary_path is not None else None
+        summary_file = AtomicFile(summary_path) if summary_path is not None else None
         if summary_file is not None:
             outputs.append(summary_file)
         kinds = SYSTEM_TRACE_KINDS | ({"mind"} if scenario.trace_minds else set())

@@ -39,6 +39,7 @@ from aop.plants.vehicle import Vehicle, VehicleParams, VehicleState
 from aop.runtime.bindings import registry_of
 from aop.runtime.errors import RuntimeModelError
 from aop.runtime.topology import Network
+from aop.scenario import trust
 from aop.scenario.schema import Scenario
 
 SEED_STREAMS = ("terrain", "sonar", "navigation", "agents", "schedule", "faults")
@@ -634,6 +635,9 @@ def _import_module(scenario: Scenario, name: str) -> Any:
     module = scenario.agents[name].module
     if module is None:
         return None
+    refusal = trust.module_refusal(module)   # a scenario file never makes us import what it likes
+    if refusal is not None:
+        raise _problem(scenario, ("agents", name, "module"), refusal)
     try:
         loaded = importlib.import_module(module)
     except (ImportError, SyntaxError) as error:
@@ -690,6 +694,8 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     fault_list = check_faults(scenario, faults)
     if "sonar" not in scenario.agents:          # the world clock INFORMs it of every ping
         raise _problem(scenario, ("agents",), "the echo sounders need an agent named 'sonar' to read them")
+    if unread := trust.data_file_problems(scenario):   # files that are not what they claim stay unread
+        raise RunInputError(unread)
     programs = load_programs(scenario)
     # the sonar operator's program always INFORMs the mapper: a scenario without one gets a port
     _check_send_targets(scenario, programs, set(scenario.agents) | {"plant", "mapper"})

@@ -22,16 +22,21 @@ Analytics: rerun 0.41's SDK and CLI send no usage data when the environment vari
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from aop.outputs import AtomicFile, OutputError
+
+FLUSH_TIMEOUT_S = 300.0
+"""The longest wait for rerun to write a recording's last data when the run ends."""
 
 TIMELINE = "sim_time"
 """The timeline every entity is logged on: simulated seconds since the start of the run."""
@@ -96,9 +101,11 @@ class RunRecorder:
         folder = self.path.parent if str(self.path.parent) else Path(".")
         if not folder.is_dir():
             raise RecordingError(f"{self.path}: no such folder {folder}")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
-        os.close(fd)
-        self._tmp = Path(tmp)
+        try:
+            self._output = AtomicFile(self.path, stream=False)
+        except OutputError as error:
+            raise RecordingError(f"{self.path}: {error.strerror}") from None
+        self._tmp = self._output.tmp
         self.grid_every_s = grid_every_s
         self.trail_every_s = trail_every_s
         self.util_every_s = util_every_s
@@ -141,10 +148,14 @@ class RunRecorder:
         if self.built is not None:
             self._log_utilisation(self.built.kernel.now, force=True)
             self._log_trails(force=True)
-        self.rec.flush()
+        try:   # rerun's file writer stops on a write error (a full disk); never wait for it for ever
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RuntimeError as error:
+            self.rec.disconnect()
+            raise OSError(errno.EIO, f"the recording could not be written ({error}); is the disk full?",
+                          str(self.path)) from None
         self.rec.disconnect()
-        os.chmod(self._tmp, 0o644)
-        os.replace(self._tmp, self.path)
+        self._output.commit()
         return self.path
 
     def abort(self) -> None:
@@ -152,7 +163,7 @@ class RunRecorder:
         if not self._closed:
             self._closed = True
             self.rec.disconnect()
-        self._tmp.unlink(missing_ok=True)
+        self._output.discard()
 
     # ------------------------------------------------------------------------------------- events
 
