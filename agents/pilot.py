@@ -77,7 +77,6 @@ class PilotEnvironment:
     reference: tuple[float, float] | None = None
     states: list[tuple[float, str]] = field(default_factory=lambda: [(0.0, TERRAIN_FOLLOWING)])
     samples: int = 0
-    sent_sample: int = -1
     # per sample
     percept: Percept | None = None
     tf: float = 0.0
@@ -284,9 +283,6 @@ def _steeper(laws: TerrainFollowingPilot, percept: Percept, reference, forward):
 
 def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
     """Send the command for `angle` (θref, or the carriage's speed) and the steerable beam's angle."""
-    if env.sent_sample == env.samples:
-        return True        # the standing commitments re-run the maneuver: one command per sample
-    env.sent_sample = env.samples
     laws = env.laws
     if laws.platform == "vehicle":      # a ramp the autopilot can follow (guidance.limit_pitch_step)
         angle = limit_pitch_step(env.last_pitch_command, angle, laws.params.max_pitch_step)

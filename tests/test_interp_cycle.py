@@ -173,6 +173,7 @@ def test_inform_rule_with_a_value_pattern_and_a_comparison():
 
 
 CHAIN = """
+extern agent mapper
 agent pilot period 0.1 s
 beliefs:
     B(follow.terrain, safe)
@@ -187,7 +188,8 @@ macro maneuver.near.terrain:
 """
 
 
-def test_a_belief_update_changes_a_capability_which_drops_a_commitment():
+def test_a_standing_commitment_not_capable_is_suspended_not_dropped():
+    # docs/language.md: standing commitments run when capable and stay until an UNREQUEST drops them
     log: list = []
     system = build_system(CHAIN, {"pilot": recorder("pilot", ["follow.terrain", "investigate.terrain"], log)},
                           externals=["sonar"])
@@ -196,9 +198,16 @@ def test_a_belief_update_changes_a_capability_which_drops_a_commitment():
     assert pilot.mind.committed("maneuver.near.terrain", "mapper")
     assert "follow.terrain" in pilot.mind.capabilities
     system.external("sonar").post_inform("pilot", "follow.terrain", "unsafe")
-    expect_commitment(system, "pilot", "maneuver.near.terrain", status="dropped", within=3)
+    system.run_until(lambda: pilot.mind.believes("follow.terrain", "unsafe"), max_ticks=3)
+    ran = len(log)
+    for _ in range(3):
+        system.step()
     assert "follow.terrain" not in pilot.mind.capabilities
-    assert list(pilot.mind.commitments.ended)[-1].why == "no longer capable"
+    assert pilot.mind.committed("maneuver.near.terrain", "mapper")      # still held
+    assert len(log) == ran                                               # but not run
+    system.external("sonar").post_inform("pilot", "investigate.terrain", "safe")
+    system.run_until(lambda: any(n == "investigate.terrain" for n, _ in log), max_ticks=3)
+    assert log[-1][0] == "investigate.terrain"
 
 
 TALK = """

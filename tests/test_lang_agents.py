@@ -29,7 +29,7 @@ def obl(agent: str, action) -> ast.Commitment:
 
 def paper_rule(sender, kind, content, beneficiary, action) -> ast.CommitRule:
     content = call(content) if kind != "INFORM" else ast.Symbol(content, None)
-    return ast.CommitRule(ast.MessageCondition(kind, ast.Symbol(sender, None), content, None, None),
+    return ast.CommitRule((ast.MessageCondition(kind, ast.Symbol(sender, None), content, None, None),),
                           None, (obl(beneficiary, call(action)),), "paper", None)
 
 

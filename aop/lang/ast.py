@@ -103,6 +103,13 @@ class BeliefRef:
 
 
 @dataclass(frozen=True, slots=True)
+class Now:
+    """`now`: the agent's current virtual time, in seconds (a number in arithmetic and comparisons)."""
+
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
 class BinOp:
     """Arithmetic `left op right`, op one of `+ - * /`."""
 
@@ -120,7 +127,7 @@ class Neg:
     span: Span = _span()
 
 
-Term = Union[Number, String, Bool, Symbol, Var, Compound, BeliefRef, BinOp, Neg]
+Term = Union[Number, String, Bool, Symbol, Var, Compound, BeliefRef, Now, BinOp, Neg]
 
 
 # ------------------------------------------------------------------------------- mental conditions
@@ -128,16 +135,19 @@ Term = Union[Number, String, Bool, Symbol, Var, Compound, BeliefRef, BinOp, Neg]
 
 @dataclass(frozen=True, slots=True)
 class Belief:
-    """`B(fact)`, `B(fact, value)` or `B(time, fact, value)`.
+    """`B(fact)`, `B(fact, value)` or `B(time, fact, value)`, as a condition also `B(...) since t`.
 
-    As an initial belief: the agent believes `fact` has `value` (None means `true`) since `time`
-    (None means from the start). As a condition: holds when the agent believes so (variables bind).
+    `time` is the time the belief is *about* (AGENT0's `B(t, fact)`: "at time t, fact has value"),
+    None for a belief about no particular time. `since` (conditions only) is a pattern for the time
+    the agent *came to believe* it. As an initial belief: the agent believes `fact` has `value`
+    (None means `true`) from the start. As a condition: holds when the agent believes so (variables bind).
     """
 
     fact: Term
     value: Term | None
     time: Term | None
     span: Span = _span()
+    since: Term | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -228,6 +238,35 @@ class Refrain:
 
 
 @dataclass(frozen=True, slots=True)
+class Believe:
+    """BELIEVE(fact), BELIEVE(fact, value), BELIEVE(time, fact, value): a private belief update,
+    effective at once (the next step of the macro sees it); source "self"."""
+
+    fact: Term
+    value: Term | None
+    time: Term | None
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Forget:
+    """FORGET(fact): stop believing anything about `fact`, at once."""
+
+    fact: Term
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class If:
+    """`IF condition DO action` (AGENT0's conditional action): when the mental condition holds, do
+    `action` with the condition's bindings; when it does not, do nothing (and go on)."""
+
+    condition: "Condition"
+    action: Action
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
 class Choice:
     """`DO a OR b ...`: one capable alternative, by the interpreter's choice policy."""
 
@@ -251,7 +290,7 @@ class Seq:
     span: Span = _span()
 
 
-Action = Union[Call, Send, Refrain, Choice, Else, Seq, Var]
+Action = Union[Call, Send, Refrain, Believe, Forget, If, Choice, Else, Seq, Var]
 Condition = Union[Belief, "Commitment", Capable, Compare, And, Or, Not, Bool]
 
 
@@ -262,13 +301,16 @@ Condition = Union[Belief, "Commitment", Capable, Compare, And, Or, Not, Bool]
 class Commitment:
     """`OBL(agent, action)`: an obligation to `agent` to do `action`.
 
-    In an agent's `commitments:` it is a standing commitment held from the start; in a condition it
-    holds when the agent has such a commitment; in a commit rule it is the commitment the rule adds.
+    In an agent's `commitments:` it is a standing commitment held from the start (with `due`: a
+    commitment done once, at that time); in a condition it holds when the agent has such a
+    commitment; in a commit rule it is the commitment the rule adds. `due` (`... at TIME`) is the
+    time the action is due, a term over beliefs, bindings and `now`; None: due at once.
     """
 
     agent: Term
     action: Action
     span: Span = _span()
+    due: Term | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -287,7 +329,10 @@ class CapabilityRule:
 
 @dataclass(frozen=True, slots=True)
 class MessageCondition:
-    """A pattern over one received message: kind, sender and content (and, for INFORM, value)."""
+    """A pattern over one received message: kind, sender and content (and, for INFORM, value).
+
+    The content of a REQUEST / UNREQUEST pattern is an action pattern: a `Call`, a `Var`, or a `Send`
+    (an INFORM pattern: a request to inform, i.e. a question)."""
 
     kind: SendKind
     sender: Term
@@ -298,17 +343,24 @@ class MessageCondition:
 
 @dataclass(frozen=True, slots=True)
 class CommitRule:
-    """When `message` arrives (None: at every tick) and `condition` holds, add `commitments`.
+    """When `messages` arrive (empty: at every tick) and `condition` holds, add `commitments`.
 
+    Several message patterns (`INFORM(a, x) and REQUEST(b, y)`) are a conjunction: the rule fires
+    for each combination of distinct messages taken in one tick that match them all.
     `form` records the spelling: "paper" for `OBL(sender, KIND, content, beneficiary, action)`,
     "agent0" for `COMMIT(msgcond, mentalcond, (agent, action)...)`.
     """
 
-    message: MessageCondition | None
+    messages: tuple[MessageCondition, ...]
     condition: Condition | None
     commitments: tuple[Commitment, ...]
     form: Literal["paper", "agent0"]
     span: Span = _span()
+
+    @property
+    def message(self) -> MessageCondition | None:
+        """The first (usually the only) message pattern, or None for a rule without one."""
+        return self.messages[0] if self.messages else None
 
 
 @dataclass(frozen=True, slots=True)

@@ -25,7 +25,11 @@ from .parser import parse_file
 PARAM_TYPES = ("number", "symbol", "string", "term")
 """The types a parameter may be declared with; untyped parameters accept any term."""
 
-_TIME_UNITS = (None, "s", "ms")
+_TIME_UNITS = (None, "s", "ms", "min", "h")
+_NOT_TIMES = ("m", "cm", "mm", "deg", "rad")
+
+# The words of the built-in actions, for "did you mean" on a misspelled one (parsed as a call).
+_BUILTIN_ACTIONS = ("INFORM", "REQUEST", "UNREQUEST", "REFRAIN", "BELIEVE", "FORGET", "IF")
 
 
 def check_files(paths: Sequence[str | Path]) -> tuple[list[ast.Program], list[Diagnostic]]:
@@ -164,6 +168,15 @@ def show(node) -> str:
         return f"{node.kind}({show(node.to)}, {show(node.content)})"
     if isinstance(node, ast.Refrain):
         return f"REFRAIN({show(node.action)})"
+    if isinstance(node, ast.Now):
+        return "now"
+    if isinstance(node, ast.Believe):
+        parts = [node.time, node.fact, node.value]
+        return f"BELIEVE({', '.join(show(p) for p in parts if p is not None)})"
+    if isinstance(node, ast.Forget):
+        return f"FORGET({show(node.fact)})"
+    if isinstance(node, ast.If):
+        return f"IF … DO {show(node.action)}"
     return {ast.Choice: "(… OR …)", ast.Else: "(… ELSE …)", ast.Seq: "(… THEN …)"}.get(
         type(node), "…")
 
@@ -214,6 +227,7 @@ class _AgentChecker:
         for c in a.commitments:
             self._agent_ref(c.agent, set(), "an initial commitment")
             self._action(c.action, set(), "initial commitments cannot have variables")
+            self._due(c.due, set(), "initial commitments cannot have variables")
         self._duplicates(a.capabilities, "capability rule")
         for rule in a.capabilities:
             self._capability(rule)
@@ -263,6 +277,9 @@ class _AgentChecker:
             for ref in (n for n in _walk(b) if isinstance(n, ast.BeliefRef)):
                 self.error(f"an initial belief cannot use the value of belief '{ref.name}'",
                            ref.span)
+            for ref in (n for n in _walk(b) if isinstance(n, ast.Now)):
+                self.error("an initial belief cannot use `now`; write the time as a number or a "
+                           "clock time (8:30)", ref.span)
             if b.time is not None and not isinstance(b.time, ast.Number):
                 self.error("the time of a belief must be a number", b.time.span)
             self._fact(b.fact)
@@ -273,6 +290,20 @@ class _AgentChecker:
                            [self.note("first given here", seen[key].span)])
             else:
                 seen[key] = b
+
+    def _due(self, due, bound: set[str], hint: str) -> None:
+        """A due time (`... at TIME`): a time in seconds, over bound variables, beliefs and `now`."""
+        if due is None:
+            return
+        for v in _vars(due):
+            self._bound(v, bound, hint)
+        if isinstance(due, (ast.String, ast.Bool, ast.Compound, ast.Symbol)):
+            self.error(f"a due time is a number of seconds (a time, `now + 10 min`, 8:30), not "
+                       f"{show(due)}", due.span)
+        for n in _walk(due):
+            if isinstance(n, ast.Number) and n.unit in _NOT_TIMES:
+                self.error(f"a due time is a time: write it in s, ms, min or h, not {n.unit}", n.span)
+        self._terms(due)
 
     def _fact(self, fact) -> None:
         if not isinstance(fact, (ast.Symbol, ast.Compound, ast.Var)):
@@ -292,9 +323,10 @@ class _AgentChecker:
         bound = {v.name for v in _vars(target)}
         if isinstance(target, ast.Call):
             self._call(target, bound, "")
-        elif isinstance(target, (ast.Send, ast.Refrain, ast.Choice, ast.Else, ast.Seq)):
-            self.error("CAN(...) names an action or macro (communicative actions are always "
-                       "capable)", target.span)
+        elif isinstance(target, (ast.Send, ast.Refrain, ast.Choice, ast.Else, ast.Seq, ast.Believe,
+                                 ast.Forget, ast.If)):
+            self.error("CAN(...) names an action or macro (communicative actions are always capable, "
+                       "and so are belief updates)", target.span)
         for name in rule.variables:
             if name not in bound:
                 self.warning(f"quantified variable '{name}' does not appear in CAN(...)", rule.span)
@@ -303,20 +335,27 @@ class _AgentChecker:
 
     def _commit_rule(self, rule: ast.CommitRule) -> None:
         bound: set[str] = set()
-        if rule.message is not None:
-            msg = rule.message
+        seen: dict = {}
+        for msg in rule.messages:
             self._agent_ref(msg.sender, {v.name for v in _vars(msg.sender)}, "a message pattern")
             if msg.kind == "INFORM":
                 self._fact(msg.content)
+            elif isinstance(msg.content, ast.Send):
+                self._fact(msg.content.content)
             self._terms(msg)
-            bound = {v.name for v in _vars(msg)}
+            bound |= {v.name for v in _vars(msg)}
+            if msg in seen:
+                self.warning("the same message pattern twice in a conjunction matches two equal "
+                             "messages of one tick; write it once", msg.span)
+            seen[msg] = msg
         if rule.condition is not None:
             bound = bound | _binders(rule.condition)
             self._condition(rule.condition, bound)
         for c in rule.commitments:
+            hint = "bind it in the message pattern or in a belief of the condition"
             self._agent_ref(c.agent, bound, "a commitment")
-            self._action(c.action, bound,
-                         "bind it in the message pattern or in a belief of the condition")
+            self._action(c.action, bound, hint)
+            self._due(c.due, bound, hint)
 
     # -- conditions
 
@@ -337,6 +376,10 @@ class _AgentChecker:
         elif isinstance(cond, ast.Belief):
             self._fact(cond.fact)
             self._terms(cond)
+            if cond.since is not None and not isinstance(cond.since, (ast.Var, ast.Number)):
+                for v in _vars(cond.since):
+                    self.error(f"`since` takes a variable (to bind the time the belief came to be "
+                               f"held) or a number, not an expression with ?{v.name}", v.span)
         elif isinstance(cond, ast.Commitment):
             self._agent_ref(cond.agent, bound, "a condition")
             self._action(cond.action, bound, "", reference=False)
@@ -353,6 +396,15 @@ class _AgentChecker:
             self._bound(action, bound, hint)
         elif isinstance(action, ast.Refrain):
             self._action(action.action, bound, hint, reference=False)
+        elif isinstance(action, (ast.Believe, ast.Forget)):
+            self._fact(action.fact)
+            for v in _vars(action):
+                self._bound(v, bound, hint)
+            self._terms(action)
+        elif isinstance(action, ast.If):
+            inner = bound | _binders(action.condition)
+            self._condition(action.condition, inner)
+            self._action(action.action, inner, hint, reference)
         elif isinstance(action, ast.Send):
             self._send(action, bound, hint)
         elif isinstance(action, (ast.Choice, ast.Else)):
@@ -372,8 +424,13 @@ class _AgentChecker:
         if decl is None:
             names = list(self.actions) + list(self.macros)
             close = difflib.get_close_matches(call.name, names, n=1, cutoff=0.7)
-            suggestion = f"; did you mean '{close[0]}'?" if close else \
-                "; declare it with `action NAME(...)` or define it with `macro NAME: ...`"
+            builtin = difflib.get_close_matches(call.name.upper(), _BUILTIN_ACTIONS, n=1, cutoff=0.7)
+            if close:
+                suggestion = f"; did you mean '{close[0]}'?"
+            elif builtin:
+                suggestion = f"; did you mean '{builtin[0]}'? (keywords are upper case)"
+            else:
+                suggestion = "; declare it with `action NAME(...)` or define it with `macro NAME: ...`"
             self.error(f"undefined action or macro '{call.name}'{suggestion}", call.span)
         else:
             if reference:
@@ -415,14 +472,31 @@ class _AgentChecker:
             t = send.timeout
             if isinstance(t, ast.Number) and (t.unit not in _TIME_UNITS or t.value <= 0):
                 self.error("a timeout is a time greater than zero, in s or ms", t.span)
+        if isinstance(send.content, ast.Send):
+            if send.kind == "INFORM":
+                self.error("INFORM tells a fact; to ask for an INFORM, REQUEST it", send.content.span)
+            elif send.content.kind != "INFORM":
+                self.error(f"a REQUEST may ask for an action or an INFORM, not a "
+                           f"{send.content.kind}", send.content.span)
+            else:
+                self._fact(send.content.content)
         if send.kind != "INFORM" and isinstance(send.to, ast.Symbol) and \
-                isinstance(send.content, ast.Call):
+                isinstance(send.content, (ast.Call, ast.Send)):
             receiver = self.defined_agents.get(send.to.name)
-            if receiver is not None and not _has_rule_for(receiver, send.kind, self.agent.name,
-                                                          send.content):
-                self.warning(f"agent '{receiver.name}' has no commitment rule for "
-                             f"{send.kind} {show(send.content)} from '{self.agent.name}': "
-                             "it will be ignored", send.span)
+            me, content = self.agent.name, send.content
+            if receiver is None:
+                pass
+            elif send.kind == "REQUEST" and not _has_rule_for(receiver, "REQUEST", me, content):
+                self.warning(f"agent '{receiver.name}' has no commitment rule for REQUEST "
+                             f"{show(content)} from '{me}': it will be ignored", send.span)
+            elif send.kind == "UNREQUEST" and not (
+                    _has_rule_for(receiver, "REQUEST", me, content)
+                    or _has_rule_for(receiver, "UNREQUEST", me, content)
+                    or _may_hold(receiver, me, content)):
+                # an UNREQUEST drops the commitments a REQUEST made (or a standing one to the sender)
+                self.warning(f"agent '{receiver.name}' neither commits to {show(content)} for "
+                             f"'{me}' nor has a rule for UNREQUEST of it: the UNREQUEST withdraws "
+                             "nothing", send.span)
 
     def _agent_ref(self, ref, bound: set[str], where: str) -> None:
         if isinstance(ref, ast.Var):
@@ -467,8 +541,10 @@ class _AgentChecker:
 
     def _always_capable(self, action, seen: set[str]) -> bool:
         """True when `action` is capable whatever the mental state (so an ELSE after it is dead)."""
-        if isinstance(action, (ast.Send, ast.Refrain)):
+        if isinstance(action, (ast.Send, ast.Refrain, ast.Believe, ast.Forget)):
             return True
+        if isinstance(action, ast.If):
+            return self._always_capable(action.action, seen)
         if isinstance(action, (ast.Choice, ast.Else)):
             return any(self._always_capable(a, seen) for a in action.alternatives)
         if isinstance(action, ast.Seq):
@@ -524,18 +600,43 @@ class _AgentChecker:
                 self.warning(f"{kind} '{decl.name}' is never used", decl.name_span)
 
 
-def _has_rule_for(receiver: ast.Agent, kind: str, sender: str, content: ast.Call) -> bool:
+def _same_head(pattern, content) -> bool:
+    """Whether an action pattern may match a requested action (same name and arity, or a variable)."""
+    if isinstance(pattern, ast.Var):
+        return True
+    if isinstance(pattern, ast.Call) and isinstance(content, ast.Call):
+        return pattern.name == content.name and len(pattern.args) == len(content.args)
+    if isinstance(pattern, ast.Send) and isinstance(content, ast.Send):
+        fact, asked = pattern.content, content.content
+        if isinstance(fact, ast.Var) or isinstance(asked, ast.Var):
+            return True
+        name = lambda f: f.functor if isinstance(f, ast.Compound) else getattr(f, "name", None)
+        return pattern.kind == content.kind and name(fact) == name(asked)
+    return False
+
+
+def _has_rule_for(receiver: ast.Agent, kind: str, sender: str, content) -> bool:
     """Whether some commitment rule of `receiver` can match this request from `sender`."""
     for rule in receiver.rules:
-        msg = rule.message
-        if msg is None or msg.kind != kind:
-            continue
-        if isinstance(msg.sender, ast.Symbol) and msg.sender.name != sender:
-            continue
-        pattern = msg.content
-        if isinstance(pattern, ast.Var):
-            return True
-        if isinstance(pattern, ast.Call) and pattern.name == content.name and \
-                len(pattern.args) == len(content.args):
+        for msg in rule.messages:
+            if msg.kind != kind:
+                continue
+            if isinstance(msg.sender, ast.Symbol) and msg.sender.name != sender:
+                continue
+            if _same_head(msg.content, content):
+                return True
+    return False
+
+
+def _may_hold(receiver: ast.Agent, sender: str, content) -> bool:
+    """Whether `receiver` may hold a commitment to `sender` for `content` without a REQUEST: a
+    standing one, or one a rule adds (for the sender, or for a variable agent)."""
+    pairs = list(receiver.commitments) + [c for r in receiver.rules for c in r.commitments]
+    for c in pairs:
+        to_sender = isinstance(c.agent, ast.Var) or (isinstance(c.agent, ast.Symbol)
+                                                     and c.agent.name == sender)
+        action = c.action.action if isinstance(c.action, ast.Refrain) else c.action
+        if to_sender and _same_head(action, content.action if isinstance(content, ast.Refrain)
+                                    else content):
             return True
     return False

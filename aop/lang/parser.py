@@ -30,8 +30,8 @@ from .scope import bind_names
 MAX_DEPTH = 100
 """The deepest nesting of actions, conditions and terms a program may have."""
 
-UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "m": 1.0, "cm": 1e-2, "mm": 1e-3,
-                           "deg": math.pi / 180.0, "rad": 1.0}
+UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0, "m": 1.0, "cm": 1e-2,
+                           "mm": 1e-3, "deg": math.pi / 180.0, "rad": 1.0}
 """Units a number may carry, and the factor to SI base units (seconds, metres, radians)."""
 
 # Tokens that carry meaning; the others (keywords, punctuation) only shape the tree.
@@ -151,10 +151,16 @@ class AstBuilder(Transformer):
         return ast.Belief(terms[1], terms[2], terms[0], self._span(c))
 
     def commitment(self, c):
+        n = self._nodes(c)
+        due = n[2].value if len(n) > 2 else None
+        return ast.Commitment(n[0], n[1], self._span(c), due)
+
+    def committed(self, c):
         agent, action = self._nodes(c)
         return ast.Commitment(agent, action, self._span(c))
 
-    committed = commitment
+    def due(self, c):
+        return _Part("due", self._nodes(c)[0], self._span(c))
 
     def capability_rule(self, c):
         n = self._nodes(c)
@@ -177,17 +183,28 @@ class AstBuilder(Transformer):
         message = ast.MessageCondition(kind.value, sender, self._content(kind.value, content),
                                        None, span)
         commitment = ast.Commitment(beneficiary, action, span)
-        return ast.CommitRule(message, None, (commitment,), "paper", span)
+        return ast.CommitRule((message,), None, (commitment,), "paper", span)
 
     def agent0_rule(self, c):
         n = self._nodes(c)
-        message = None if n[0] == _NO_MESSAGE else n[0]
-        return ast.CommitRule(message, n[1], tuple(n[2:]), "agent0", self._span(c))
+        messages = () if n[0] == _NO_MESSAGE else n[0].value
+        return ast.CommitRule(messages, n[1], tuple(n[2:]), "agent0", self._span(c))
+
+    def msg_conditions(self, c):
+        return _Part("messages", tuple(self._nodes(c)), self._span(c))
+
+    def inform_pattern(self, c):
+        n = self._nodes(c)
+        value = n[2] if len(n) > 2 else None
+        return ast.Send("INFORM", n[0], n[1], value, "past", None, None, False, self._span(c))
 
     def msg_condition(self, c):
         n = self._nodes(c)
         kind, sender, content = n[0].value, n[1], n[2]
         value = n[3] if len(n) > 3 else None
+        if isinstance(content, ast.Send) and kind == "INFORM":
+            raise self._error("an INFORM pattern takes a fact here, not an INFORM (a REQUEST may "
+                              "ask for one: REQUEST(?sender, INFORM(...)))", content.span)
         if value is not None and kind != "INFORM":
             raise self._error(f"a {kind} pattern takes a sender and an action, not a value",
                               value.span)
@@ -201,12 +218,13 @@ class AstBuilder(Transformer):
         return _Part("kind", c[0].value, self._span(c))
 
     def commit_pair(self, c):
-        agent, action = self._nodes(c)
-        return ast.Commitment(agent, action, self._span(c))
+        n = self._nodes(c)
+        due = n[2].value if len(n) > 2 else None
+        return ast.Commitment(n[0], n[1], self._span(c), due)
 
     def _content(self, kind: str, term):
         """The content of a message pattern: a fact for INFORM, an action for (UN)REQUEST."""
-        if kind == "INFORM":
+        if kind == "INFORM" or isinstance(term, ast.Send):
             return term
         if isinstance(term, ast.Symbol):
             return ast.Call(term.name, (), term.span)
@@ -254,6 +272,21 @@ class AstBuilder(Transformer):
 
     def refrain(self, c):
         return ast.Refrain(self._nodes(c)[0], self._span(c))
+
+    def believe_action(self, c):
+        terms = self._nodes(c)
+        if len(terms) == 1:
+            return ast.Believe(terms[0], None, None, self._span(c))
+        if len(terms) == 2:
+            return ast.Believe(terms[0], terms[1], None, self._span(c))
+        return ast.Believe(terms[1], terms[2], terms[0], self._span(c))
+
+    def forget_action(self, c):
+        return ast.Forget(self._nodes(c)[0], self._span(c))
+
+    def if_step(self, c):
+        n = self._nodes(c)
+        return ast.If(n[0], n[1], self._span(c))
 
     def call(self, c):
         n = self._nodes(c)
@@ -316,6 +349,10 @@ class AstBuilder(Transformer):
     def paren_condition(self, c):
         return c[1]
 
+    def belief_since(self, c):
+        n = self._nodes(c)
+        return replace(n[0], since=_numeric(n[1]), span=self._span(c))
+
     # -- terms
 
     def _chain(self, c):
@@ -339,8 +376,15 @@ class AstBuilder(Transformer):
     def neg(self, c):
         return ast.Neg(_numeric(c[1]), self._span(c))
 
+    def now(self, c):
+        return ast.Now(self._token_span(c[0]))
+
     def number(self, c):
         token = c[0]
+        if ":" in token.value:        # a clock time: seconds since midnight
+            parts = [int(p) for p in token.value.split(":")]
+            seconds = parts[0] * 3600 + parts[1] * 60 + (parts[2] if len(parts) > 2 else 0)
+            return ast.Number(float(seconds), "clock", self._token_span(token))
         digits, unit = re.fullmatch(r"([0-9.eE+-]+)[ \t]*([a-z]*)", token.value).groups()
         value = float(digits) * (UNITS[unit] if unit else 1.0)
         return ast.Number(value, unit or None, self._token_span(token))
@@ -541,7 +585,9 @@ def _describe(name: str, parser: _Parser) -> str:
 
 
 def _expected(names, parser: _Parser) -> str:
-    words = sorted({_describe(n, parser) for n in names if not n.startswith("__IGNORE")})
+    # kinds of token ("a name", "a number") first, then the keywords and punctuation
+    words = sorted({_describe(n, parser) for n in names if not n.startswith("__IGNORE")},
+                   key=lambda w: (w.startswith("'"), w))
     if not words:
         return ""
     if len(words) > 8:

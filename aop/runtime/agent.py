@@ -26,11 +26,12 @@ a **deadline miss** (counted once per tick in `deadline_misses`, traced as "dead
 
 from __future__ import annotations
 
+import math
 from typing import Any, Generator
 
 from .abcm import TIMEOUT, AgentPort, Performative
 from .bindings import ActionContext, Binding
-from .channels import ComputeThenWait, after, compute, compute_then_after
+from .channels import ComputeThenWait, Timeout, after, alt, compute, compute_then_after
 from .errors import RuntimeModelError
 from .interpreter import CompiledAgent, InterpreterCosts, Interpreter
 from .mental import MentalState
@@ -158,7 +159,7 @@ class RuntimeAgent:
                     self._stage("take_messages")
                 interp.take_messages(messages)
             version = beliefs.version + commitments.version
-            if messages or version != idle_version or self._futures:
+            if messages or version != idle_version or self._futures or kernel.now >= interp.next_due:
                 interp.instructions += costs.tick
                 if stages:
                     self._stage("fire_rules")
@@ -171,7 +172,7 @@ class RuntimeAgent:
                 due = due_commitments()
                 acted = bool(due)
                 if due and self._actions_idle and not self._queue:
-                    due = self._run_instantaneous(due)
+                    due = self._run_instantaneous(due, k)
                 if interp.replies and not self._port_held:
                     self._port_held = True
                     yield from self._send_replies()
@@ -212,9 +213,15 @@ class RuntimeAgent:
             if not waited and idle_version == beliefs.version + commitments.version and self._can_sleep():
                 # Nothing can change before a message arrives: sleep through the idle ticks
                 # (counted, not traced) and wake at the first tick boundary after the arrival.
+                # A timed commitment wakes it at the first tick at or after its due time.
                 self._sleeping = True
                 self._asleep_from = k
-                yield self._doorbell.read()
+                if interp.next_due == float("inf"):
+                    yield self._doorbell.read()
+                else:
+                    wake = start + max(k, math.ceil((interp.next_due - start) / period - 1e-9)) * period
+                    yield alt(self._doorbell.guard(), Timeout(wake))
+                    self._sleeping = False
                 self._asleep_from = None
                 woke = max(k, int((kernel.now - start) / period + 1 - 1e-9))
                 self._ticks += woke - k
@@ -254,7 +261,7 @@ class RuntimeAgent:
         finally:
             self._port_held = False
 
-    def _run_instantaneous(self, due: list) -> list:
+    def _run_instantaneous(self, due: list, k: int) -> list:
         """Run, in order, the leading due commitments that call a plain-function primitive (no
         generator: zero virtual time apart from its CPU charge) while the actions process is idle;
         return the rest for the actions process. Running them here is what the actions process
@@ -271,10 +278,11 @@ class RuntimeAgent:
                 name, binding, args = plain
             else:
                 name, args = action, ()
+            if not interp.prepare(commitment, k):
+                continue
             interp.current = commitment
             try:
-                if commitment.status == "active":
-                    self._call_plain(name, binding, args)
+                self._call_plain(name, binding, args)
             finally:
                 interp.current = None
             interp.settle(commitment)
@@ -293,12 +301,11 @@ class RuntimeAgent:
                 yield from self.take_express()
             plain = self._plain_primitive(commitment.action)
             if plain is None:
-                yield from interp.execute(commitment)
-            else:                              # no generator to drive: call it here
+                yield from interp.execute(commitment, k)
+            elif interp.prepare(commitment, k):     # no generator to drive: call it here
                 interp.current = commitment
                 try:
-                    if commitment.status == "active":
-                        self._call_plain(*plain)
+                    self._call_plain(*plain)
                 finally:
                     interp.current = None
                 interp.settle(commitment)
@@ -418,9 +425,9 @@ class RuntimeAgent:
             name = _content_name(kind, content)
             if mode == "now":
                 reply = yield from self.port.ask(to, performative, content, float(timeout), express=express)
-                if reply is TIMEOUT:
+                if reply is TIMEOUT:       # an event, not a failure: the timeout belief says it
                     interp.believe(("timeout", name), True, "self")
-                    return False
+                    return True
                 interp.believe(("timeout", name), False, "self")
                 self._believe_reply(reply, None)
                 return True

@@ -1,7 +1,8 @@
 """AST terms and conditions compiled once, at load time, into closures the cycle calls.
 
 - `term(node)` → `fn(env, beliefs) -> value` evaluates a term (raises `Unbound` on a free variable;
-  a `BeliefRef` reads the belief's value and raises `Unbound` when it is not believed);
+  a `BeliefRef` reads the belief's value and raises `Unbound` when it is not believed; `now` reads
+  the clock the interpreter gives the beliefs);
 - `pattern(node)` → `fn(value, env) -> env | None` matches a value against a term (unification of a
   pattern with a ground value: variables already bound must agree, free ones bind; `env` is never
   mutated — a binding returns a new dict);
@@ -54,6 +55,15 @@ def action_term(action: Any) -> ast.Term:
         return ast.Compound(action.kind, args, action.span)
     if isinstance(action, ast.Refrain):
         return ast.Compound("REFRAIN", (action_term(action.action),), action.span)
+    if isinstance(action, ast.Believe):
+        # BELIEVE(fact, value[, at]): the value is true when not written
+        value = action.value if action.value is not None else ast.Bool(True, action.span)
+        args = (action.fact, value) if action.time is None else (action.fact, value, action.time)
+        return ast.Compound("BELIEVE", args, action.span)
+    if isinstance(action, ast.Forget):
+        return ast.Compound("FORGET", (action.fact,), action.span)
+    if isinstance(action, ast.If):
+        raise TypeError("IF is a step of a macro, not an action value")
     tag = {ast.Choice: "OR", ast.Else: "ELSE", ast.Seq: "THEN"}[type(action)]
     items = action.steps if isinstance(action, ast.Seq) else action.alternatives
     return ast.Compound(tag, tuple(action_term(a) for a in items), action.span)
@@ -104,6 +114,13 @@ def term(node: Any) -> TermFn:
             except KeyError:
                 raise Unbound(f"?{name}") from None
         return var
+    if isinstance(node, ast.Now):
+        def now(env: Env, beliefs: Any) -> Any:
+            clock = beliefs.clock if beliefs is not None else None
+            if clock is None:
+                raise Unbound("now")
+            return clock()
+        return now
     if isinstance(node, ast.BeliefRef):
         name = node.name
 
@@ -152,7 +169,7 @@ def _is_number(x: Any) -> bool:
 def pattern(node: Any) -> PatternFn:
     """Compile a term into a matcher `fn(value, env) -> env | None`."""
     if not isinstance(node, (ast.Number, ast.String, ast.Bool, ast.Symbol, ast.Var, ast.Compound,
-                             ast.BeliefRef, ast.BinOp, ast.Neg)):
+                             ast.BeliefRef, ast.Now, ast.BinOp, ast.Neg)):
         node = action_term(node)
     if isinstance(node, ast.Var):
         name = node.name
@@ -258,11 +275,15 @@ def _belief_condition(node: ast.Belief) -> ConditionFn:
     else:
         value_ok = pattern(node.value)
     time_pattern = pattern(node.time) if node.time is not None else None
+    since_pattern = pattern(node.since) if node.since is not None else None
 
     def check(record: Any, env: Env) -> Env | None:
         env = value_ok(record.value, env)
         if env is not None and time_pattern is not None:
-            env = time_pattern(record.at, env)
+            # B(t, fact, v) is about a time: a belief about no particular time does not match it
+            env = None if record.at is None else time_pattern(record.at, env)
+        if env is not None and since_pattern is not None:
+            env = since_pattern(record.time, env)
         return env
 
     def belief(env: Env, mind: Any) -> Iterator[Env]:

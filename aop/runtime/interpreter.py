@@ -7,23 +7,30 @@ module (agent.py) calls, in order:
 1. `take_messages(messages)` — express first (the mail box's order): INFORM updates beliefs (the
    sender as source) and fires INFORM rules, REQUEST fires REQUEST rules, REFRAIN adds a commitment
    to the sender not to do the action, UNREQUEST drops the matching commitments to the sender and
-   fires UNREQUEST rules;
+   fires UNREQUEST rules; then the rules whose message condition is a conjunction, over the
+   messages taken together;
 2. `fire_rules()` — the commitment rules without a message condition whose mental condition holds;
-3. `update_capabilities()` — recompute the capable actions from the beliefs and drop every held
-   commitment no longer capable;
-4. `due_commitments()` — the commitments due now, handed to the actions process, which runs them
-   (`execute`) concurrently with the next ticks' updating of the data bases.
+3. `update_capabilities()` — recompute the capable actions from the beliefs and drop every pending
+   commitment no longer capable (standing ones stay: they run when capable);
+4. `due_commitments()` — the commitments due now (those made for a later time wait, pending), made
+   ones first in the order made, then the standing ones; handed to the actions process, which runs
+   them (`execute`) concurrently with the next ticks' updating of the data bases. Each is checked
+   again for capability when its turn comes (`prepare`): an incapable one is refused, a standing one
+   already fulfilled in its tick (its action ran, directly or inside another) is skipped.
 
 A commitment rule whose action is not capable is refused (AGENT0: commit only to what you can do).
+A commitment whose action stops at a step it cannot do ends as failed.
 Costs are counted in instructions (`InterpreterCosts`) and charged by the agent's processes.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Generator
 
 from aop.lang import ast
+from aop.lang.checker import show
 
 from . import compile as c
 from .mental import Commitment, MentalState, show_value
@@ -56,8 +63,9 @@ class _Rule:
     content: Any                   # pattern
     value: Any                     # pattern or None
     condition: Any                 # condition fn or None
-    commitments: tuple             # ((agent term fn, action node, action value fn), ...)
+    commitments: tuple             # ((agent term fn, action node, action value fn, due fn|None), ...)
     span: ast.Span
+    patterns: tuple = ()           # a conjunction: ((kind, sender, content, value) patterns, ...)
 
 
 @dataclass(frozen=True)
@@ -66,6 +74,7 @@ class _Capability:
     action_term: Any               # term fn (to list the capabilities)
     condition: Any                 # condition fn or None
     span: ast.Span
+    shown: str = ""                # the target as written (listed when a variable stays unbound)
 
 
 @dataclass(frozen=True)
@@ -88,14 +97,17 @@ class CompiledAgent:
             at = None if b.time is None else c.constant(b.time)
             self.initial_beliefs.append((fact, value, at))
         self.initial_commitments = [(c.constant(o.agent), c.constant(c.action_term(o.action)),
-                                     isinstance(o.action, ast.Refrain)) for o in agent.commitments]
+                                     isinstance(o.action, ast.Refrain),
+                                     c.term(o.due) if o.due is not None else None)
+                                    for o in agent.commitments]
         self.capabilities = [_Capability(c.pattern(c.action_term(r.action)), c.term(c.action_term(r.action)),
                                          c.condition(r.condition) if r.condition is not None else None,
-                                         r.span) for r in agent.capabilities]
+                                         r.span, show(r.action)) for r in agent.capabilities]
         rules = [self._rule(r) for r in agent.rules]
-        self.message_rules = {kind: [r for r in rules if r.kind == kind]
+        self.message_rules = {kind: [r for r in rules if r.kind == kind and not r.patterns]
                               for kind in ("INFORM", "REQUEST", "UNREQUEST")}
-        self.mental_rules = [r for r in rules if r.kind is None]
+        self.conjunction_rules = [r for r in rules if r.patterns]
+        self.mental_rules = [r for r in rules if r.kind is None and not r.patterns]
         # macros whose capability a rule states by name: those rules decide, not the macro's body
         self.governed = {r.action.name for r in agent.capabilities if isinstance(r.action, ast.Call)}
         self.macros = {m.name: _Macro(tuple(p.name for p in m.params), plan(m.body)) for m in agent.macros}
@@ -111,14 +123,18 @@ class CompiledAgent:
 
     @staticmethod
     def _rule(rule: ast.CommitRule) -> _Rule:
-        m = rule.message
-        pairs = tuple((c.term(o.agent), o.action, c.term(c.action_term(o.action))) for o in rule.commitments)
+        pairs = tuple((c.term(o.agent), o.action, c.term(c.action_term(o.action)),
+                       c.term(o.due) if o.due is not None else None) for o in rule.commitments)
         cond = c.condition(rule.condition) if rule.condition is not None else None
-        if m is None:
+        if not rule.messages:
             return _Rule(None, None, None, None, cond, pairs, rule.span)
-        content = c.pattern(m.content if m.kind == "INFORM" else c.action_term(m.content))
-        value = c.pattern(m.value) if m.value is not None else None
-        return _Rule(m.kind, c.pattern(m.sender), content, value, cond, pairs, rule.span)
+        patterns = tuple(
+            (m.kind, c.pattern(m.sender),
+             c.pattern(m.content if m.kind == "INFORM" else c.action_term(m.content)),
+             c.pattern(m.value) if m.value is not None else None) for m in rule.messages)
+        kind, sender, content, value = patterns[0]
+        return _Rule(kind, sender, content, value, cond, pairs, rule.span,
+                     patterns if len(patterns) > 1 else ())
 
 
 def head(value: Any) -> Any:
@@ -127,7 +143,7 @@ def head(value: Any) -> Any:
 
 
 _COMBINATORS = frozenset({"OR", "ELSE", "THEN"})
-_SENDS = frozenset({"INFORM", "REQUEST", "UNREQUEST", "REFRAIN"})
+_SENDS = frozenset({"INFORM", "REQUEST", "UNREQUEST", "REFRAIN", "BELIEVE", "FORGET"})
 
 
 class Interpreter:
@@ -164,6 +180,12 @@ class Interpreter:
         self._refrains = 0
         self._trace = None
         self._trace_expand = None          # the trace when it records "expand" events, else None
+        self.next_due = math.inf           # the earliest due time of a pending timed commitment
+        self.failure: str | None = None    # why the running commitment's action could not be done
+        self._ran: set = set()             # action values run for the commitments of tick _ran_tick
+        self._ran_tick = -1
+        self.mind.capable = self.capable
+        self.beliefs.clock = lambda: host.kernel.now
 
     @property
     def rng(self) -> Any:
@@ -190,7 +212,12 @@ class Interpreter:
             self.believe(fact, value, "initial", at)
         for fact, value in (extra_beliefs or {}).items():
             self.believe(fact, value, "initial")
-        for to, action, refrain in self.compiled.initial_commitments:
+        for to, action, refrain, due_fn in self.compiled.initial_commitments:
+            if due_fn is not None and not refrain:      # `OBL(agent, action at T)`: once, at T
+                due = self._due_time(due_fn, {}, action)
+                if due is not None:
+                    self.commit(to, action, None, due)
+                continue
             commitment = self.commitments.new(to, action, now, now, standing=True,
                                               kind="refrain" if refrain else "do")
             if refrain:
@@ -208,15 +235,28 @@ class Interpreter:
             self._trace.emit("belief", agent=self.name, fact=fact, value=value, source=source, at=at)
 
     def forget(self, fact: Any) -> None:
+        """Stop believing anything about `fact`."""
+        self.instructions += self.costs.belief_update
         if self.beliefs.forget(fact) and self._trace is not None:
             self._trace.emit("forget", agent=self.name, fact=fact)
+
+    def update_belief(self, value: Any) -> bool:
+        """Carry out a BELIEVE / FORGET action value at once (source "self")."""
+        if value[0] == "FORGET":
+            self.forget(value[1])
+        else:
+            self.believe(value[1], value[2], "self", value[3] if len(value) > 3 else None)
+        return True
 
     def _emit(self, kind: str, **fields: Any) -> None:
         if self._trace is not None:
             self._trace.emit(kind, agent=self.name, **fields)
 
     def note(self, what: str, detail: str) -> None:
-        """A trace note about macro expansion (a stop or an empty choice)."""
+        """A trace note about macro expansion (a stop or an empty choice); the first one of a
+        commitment is why it failed."""
+        if self.failure is None:
+            self.failure = f"{what}: {detail}"
         self._emit("expand", what=what, detail=detail)
 
     # ------------------------------------------------------------------- stage 1: messages
@@ -240,6 +280,41 @@ class Interpreter:
             else:
                 self._unrequest(msg)
                 self._fire_message_rules("UNREQUEST", msg, content, None)
+        if self.compiled.conjunction_rules:
+            self._fire_conjunctions(messages)
+
+    def _fire_conjunctions(self, messages: list) -> None:
+        """The rules whose message condition is a conjunction: each combination of distinct
+        messages, taken together, that matches all its patterns (bindings shared), and then the
+        mental condition."""
+        for rule in self.compiled.conjunction_rules:
+            self.instructions += self.costs.rule
+            for env, used in self._match_patterns(rule.patterns, 0, messages, {}, ()):
+                solutions = (env,) if rule.condition is None else rule.condition(env, self)
+                request = next((m for m in used if m.performative.value == "REQUEST"), None)
+                for solution in solutions:
+                    self._commit_pairs(rule, solution, request)
+
+    def _match_patterns(self, patterns: tuple, k: int, messages: list, env: dict, used: tuple):
+        if k == len(patterns):
+            yield env, used
+            return
+        kind, sender, content, value = patterns[k]
+        for msg in messages:
+            if msg.performative.value != kind or any(m is msg for m in used):
+                continue
+            bound = sender(msg.sender, env)
+            if bound is None:
+                continue
+            if kind == "INFORM":
+                fact, fact_value = _fact_value(msg.content)
+                bound = content(fact, bound)
+                if bound is not None and value is not None:
+                    bound = value(fact_value, bound)
+            else:
+                bound = content(msg.content, bound)
+            if bound is not None:
+                yield from self._match_patterns(patterns, k + 1, messages, bound, used + (msg,))
 
     def _fire_message_rules(self, kind: str, msg: Any, content: Any, value: Any) -> None:
         fired = False
@@ -262,7 +337,8 @@ class Interpreter:
             for solution in solutions:
                 fired = True
                 self._commit_pairs(rule, solution, msg if kind == "REQUEST" else None)
-        if not fired and kind == "REQUEST" and msg.mode.value != "past":
+        if not fired and kind == "REQUEST" and msg.mode.value != "past" \
+                and not self.compiled.conjunction_rules:
             self.replies.append((msg, (("refused", content), "no rule")))
 
     def _unrequest(self, msg: Any) -> None:
@@ -284,16 +360,34 @@ class Interpreter:
 
     def _commit_pairs(self, rule: _Rule, env: dict, request: Any) -> None:
         beliefs = self.beliefs
-        for to_fn, node, action_fn in rule.commitments:
+        for to_fn, node, action_fn, due_fn in rule.commitments:
             try:
                 to, action = to_fn(env, beliefs), action_fn(env, beliefs)
             except c.Unbound as exc:
                 self._emit("refuse", to=None, action=show_value(node), why=f"unbound {exc}")
                 continue
-            self.commit(to, action, request)
+            due = None
+            if due_fn is not None:
+                due = self._due_time(due_fn, env, action)
+                if due is None:
+                    continue
+            self.commit(to, action, request, due)
 
-    def commit(self, to: str, action: Any, request: Any = None) -> Commitment | None:
-        """Add a commitment to `to` for `action` if capable; otherwise record it as refused."""
+    def _due_time(self, due_fn: Any, env: dict, action: Any) -> float | None:
+        """The value of a due time (`at TIME`), or None (traced as a refusal) when it has none."""
+        try:
+            due = due_fn(env, self.beliefs)
+        except c.Unbound as exc:
+            self._emit("refuse", to=None, action=action, why=f"due time unknown: {exc}")
+            return None
+        if not c._is_number(due):
+            self._emit("refuse", to=None, action=action, why=f"due time {show_value(due)} is not a number")
+            return None
+        return float(due)
+
+    def commit(self, to: str, action: Any, request: Any = None, due: float | None = None) -> Commitment | None:
+        """Add a commitment to `to` for `action` if capable; otherwise record it as refused. With
+        `due` later than now the commitment is timed: it waits, pending, until then."""
         now = self.host.kernel.now
         if type(action) is tuple and action and action[0] == "REFRAIN":
             inner = action[1]
@@ -305,17 +399,33 @@ class Interpreter:
             if existing.request is None:
                 existing.request = request
             return existing
-        commitment = self.commitments.new(to, action, now, now, request=request)
+        timed = due is not None and due > now
+        commitment = self.commitments.new(to, action, due if timed else now, now, request=request)
+        commitment.timed = timed
         if not self.capable(action):
             self.commitments.end(commitment, "refused", "not capable")
-            self._emit("refuse", id=commitment.ident, to=to, action=action, why="not capable")
+            if timed:
+                self._emit("refuse", id=commitment.ident, to=to, action=action, why="not capable",
+                           due=due)
+            else:
+                self._emit("refuse", id=commitment.ident, to=to, action=action, why="not capable")
             self._answer(commitment, "refused")
             return None
         self.commitments.hold(commitment)
         if self._trace is not None:
-            self._trace.emit("commit", agent=self.name, id=commitment.ident, to=to, action=action,
-                             standing=False, commitment_kind="do")
+            if timed:
+                self._trace.emit("commit", agent=self.name, id=commitment.ident, to=to, action=action,
+                                 standing=False, commitment_kind="do", due=due)
+            else:
+                self._trace.emit("commit", agent=self.name, id=commitment.ident, to=to, action=action,
+                                 standing=False, commitment_kind="do")
+        if timed and due < self.next_due:
+            self.next_due = due
         return commitment
+
+    def _recompute_next_due(self) -> None:
+        self.next_due = min((cm.due for cm in self.commitments.held
+                             if cm.timed and cm.status == "pending"), default=math.inf)
 
     def refrain(self, action: Any, to: str) -> None:
         """Commit not to do `action` (held until unrequested): it counts as not capable."""
@@ -329,10 +439,18 @@ class Interpreter:
     def _end(self, commitment: Commitment, status: str, why: str) -> None:
         if commitment.kind == "refrain":
             self._refrains -= 1
+        waiting = commitment.timed and commitment.status == "pending"
         self.commitments.end(commitment, status, why)
+        if waiting:
+            self._recompute_next_due()
         if self._trace is not None:
-            self._trace.emit("drop" if status == "dropped" else status, agent=self.name,
-                             id=commitment.ident, to=commitment.to, action=commitment.action, why=why)
+            kind = {"dropped": "drop", "refused": "refuse"}.get(status, status)
+            if commitment.timed:
+                self._trace.emit(kind, agent=self.name, id=commitment.ident, to=commitment.to,
+                                 action=commitment.action, why=why, due=commitment.due)
+            else:
+                self._trace.emit(kind, agent=self.name, id=commitment.ident, to=commitment.to,
+                                 action=commitment.action, why=why)
         if status != "done":
             self._answer(commitment, status)
 
@@ -360,7 +478,7 @@ class Interpreter:
                     self.instructions += self.costs.capability
                     solutions = ({},) if rule.condition is None else rule.condition({}, self)
                     for env in solutions:
-                        value = _instantiate(rule.action_term, env, self.beliefs)
+                        value = _instantiate(rule, env, self.beliefs)
                         if value not in caps:
                             caps.append(value)
                 self.mind.capabilities = caps
@@ -371,8 +489,8 @@ class Interpreter:
         if not held:
             return
         capable = self.capable
-        lost = [cm for cm in held
-                if cm.kind == "do" and cm.status == "pending" and not capable(cm.action)]
+        lost = [cm for cm in held if cm.kind == "do" and cm.status == "pending" and not cm.standing
+                and not capable(cm.action)]
         for commitment in lost:
             if commitment.status == "pending":
                 self._end(commitment, "dropped", "no longer capable")
@@ -448,39 +566,90 @@ class Interpreter:
     # ------------------------------------------------------------------ stage 4: execution
 
     def due_commitments(self) -> list[Commitment]:
-        """Stage 4: the held commitments due now (not already running), marked active."""
+        """Stage 4: the held commitments due now (not already running), marked active: the made
+        ones in the order made, then the standing ones."""
         now = self.host.kernel.now
-        due = []
+        due, standing = [], None
         for commitment in self.commitments.held:
             if commitment.kind == "do" and commitment.status == "pending" and commitment.due <= now:
                 commitment.status = "active"
-                due.append(commitment)
+                if commitment.standing:
+                    if standing is None:
+                        standing = [commitment]
+                    else:
+                        standing.append(commitment)
+                else:
+                    due.append(commitment)
+        if self.next_due <= now:
+            self._recompute_next_due()
+        if standing is not None:
+            due.extend(standing)
         return due
 
-    def execute(self, commitment: Commitment) -> Generator:
-        """Run one commitment's action (in the actions process) and settle its status."""
-        self.current = commitment
+    def prepare(self, commitment: Commitment, tick: int) -> bool:
+        """When a due commitment's turn comes (tick: the tick that handed it over): whether to run it.
+
+        A commitment dropped meanwhile is not run. A standing one is skipped (pending again) when its
+        action already ran for a commitment of the same tick, directly or inside another action
+        (it is fulfilled), or when it is not capable. Another one that is no longer capable is
+        refused ("not capable when due": an earlier action, or a belief update, took its capability).
+        """
+        if commitment.status != "active":
+            return False
+        if tick != self._ran_tick:
+            self._ran.clear()
+            self._ran_tick = tick
+        action = commitment.action
+        if commitment.standing:
+            try:
+                fulfilled = action in self._ran
+            except TypeError:
+                fulfilled = False
+            if fulfilled or not self.capable(action):
+                commitment.status = "pending"
+                return False
+        elif not self.capable(action):
+            self._end(commitment, "refused", "not capable when due")
+            return False
         try:
-            if commitment.status == "active":
-                yield from self.run_value(commitment.action)
+            self._ran.add(action)
+        except TypeError:
+            pass
+        return True
+
+    def execute(self, commitment: Commitment, tick: int = -1) -> Generator:
+        """Run one commitment's action (in the actions process) and settle its status."""
+        if not self.prepare(commitment, tick):
+            return
+        self.current = commitment
+        self.failure = None
+        try:
+            ok = yield from self.run_value(commitment.action)
         finally:
             self.current = None
-        self.settle(commitment)
+        self.settle(commitment, ok is not False)
 
-    def settle(self, commitment: Commitment) -> None:
+    def settle(self, commitment: Commitment, ok: bool = True) -> None:
         """After running `commitment`: a standing one is pending again, another one is done (and a
-        now/future request answered); one dropped while running stays dropped."""
+        now/future request answered) or, if its action stopped at a step it could not do, failed;
+        one dropped while running stays dropped."""
         if commitment.status != "active":      # dropped while running (UNREQUEST)
             return
         if commitment.standing:
             commitment.status = "pending"
             commitment.due = self.host.kernel.now
-        else:
+            if not ok and self._trace is not None:
+                self._trace.emit("failed", agent=self.name, id=commitment.ident, to=commitment.to,
+                                 action=commitment.action, why=self.failure or "not carried out",
+                                 standing=True)
+        elif ok:
             request = commitment.request
             if request is not None and request.mode.value != "past":
                 commitment.request = None
                 self.replies.append((request, (("done", commitment.action), True)))
             self._end(commitment, "done", "executed")
+        else:
+            self._end(commitment, "failed", self.failure or "not carried out")
 
     def still_committed(self) -> bool:
         """False once the running commitment was dropped (checked at each step of a sequence)."""
@@ -495,12 +664,18 @@ class Interpreter:
         return self.current.to if self.current is not None else self.name
 
     def run_value(self, action: Any) -> Generator:
-        """Run an action value: a primitive, a macro call, or a combinator / send value."""
+        """Run an action value: a primitive, a macro call, or a combinator / send value. Returns
+        False when it could not be carried out (a step or every alternative not capable)."""
+        try:
+            self._ran.add(action)              # what ran in this tick: fulfils standing commitments
+        except TypeError:
+            pass
         name = head(action)
         compiled = self.compiled
         if name in compiled.primitives:
             args = action[1:] if type(action) is tuple else ()
-            return (yield from self.host.call_primitive(name, args))
+            yield from self.host.call_primitive(name, args)
+            return True
         macro = compiled.macros.get(name)
         if macro is not None:
             env = _bind_params(macro.params, action)
@@ -513,15 +688,21 @@ class Interpreter:
         if type(action) is tuple and name in _COMBINATORS:
             alternatives = [a for a in action[1:]]
             if name == "THEN":
-                for step in alternatives:
+                for k, step in enumerate(alternatives):
                     if self.express:           # an action boundary: express messages first
                         yield from self.host.take_express()
-                    if not self.still_committed() or not self.capable(step):
+                    if not self.still_committed():
                         return False
-                    yield from self.run_value(step)
+                    if not self.capable(step):
+                        self.note("sequence stopped", f"step {k + 1} not capable")
+                        return False
+                    ok = yield from self.run_value(step)
+                    if ok is False:
+                        return False
                 return True
             capable = [a for a in alternatives if self.capable(a)]
             if not capable:
+                self.note("none capable", name)
                 return False
             pick = capable[0] if name == "ELSE" or self.choice == "first" or len(capable) == 1 \
                 else capable[int(self.rng.integers(len(capable)))]
@@ -536,6 +717,8 @@ class Interpreter:
         if type(action) is tuple and name == "REFRAIN":
             self.refrain(action[1], self.current_to())
             return True
+        if type(action) is tuple and name in ("BELIEVE", "FORGET"):
+            return self.update_belief(action)
         raise c.Unbound(f"agent {self.name} has no action {show_value(action)}")
 
     def send(self, kind: str, to: Any, content: Any, mode: str, timeout: Any, reply: str | None,
@@ -571,11 +754,13 @@ def _bind_params(params: tuple[str, ...], action: Any) -> dict | None:
     return dict(zip(params, args))
 
 
-def _instantiate(term_fn: Any, env: dict, beliefs: Any) -> Any:
+def _instantiate(rule: _Capability, env: dict, beliefs: Any) -> Any:
+    """The action a capability rule allows, for the list: its value, or as written when a variable
+    stays unbound (`greet(?who)`: any `greet(...)`)."""
     try:
-        return term_fn(env, beliefs)
-    except c.Unbound as exc:
-        return f"<{exc}>"
+        return rule.action_term(env, beliefs)
+    except c.Unbound:
+        return rule.shown
 
 
 def _wanting(trace: Any, kind: str) -> Any:

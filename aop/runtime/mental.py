@@ -8,8 +8,10 @@ value)`, `("REFRAIN", a)`).
 
 Consistency (AGENT0): one value per fact. A new belief about a fact replaces the old one — newest
 wins, and within one tick the message taken later wins; the record keeps the source ("initial",
-"self", or the informing agent) and the virtual time it was believed. Facts written with a time
-(`B(t, altitude, 3.2)`) also keep a bounded history of their earlier records.
+"self", or the informing agent) and two times: `time`, when the agent came to believe it (the time
+*since* which it is believed), and `at`, the time the fact is *about* (AGENT0's `B(t, fact)`: "at
+time t, fact"), None for a belief about no particular time. Facts believed with an `at` also keep a
+bounded history of their earlier records, so a belief about an earlier time stays queryable.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from typing import Any, Iterator
 
 from .trace import to_jsonable
 
-COMMITMENT_STATUSES = ("pending", "active", "done", "dropped", "refused")
+COMMITMENT_STATUSES = ("pending", "active", "done", "failed", "dropped", "refused")
 
 
 def show_value(value: Any) -> str:
@@ -38,9 +40,9 @@ def show_value(value: Any) -> str:
 
 @dataclass(slots=True)
 class BeliefRecord:
-    """What the agent believes about one fact: its value, since when (virtual s), and who said so.
+    """What the agent believes about one fact: its value, since when (`time`, virtual s), and who said so.
 
-    `at` is the time written in the belief (`B(t, fact, value)`), or None for a belief without one.
+    `at` is the time the fact is about (`B(t, fact, value)`), or None for a belief without one.
     """
 
     fact: Any
@@ -60,13 +62,14 @@ class Beliefs:
     `version` grows by one at every change, so callers can cache results derived from beliefs.
     """
 
-    __slots__ = ("records", "histories", "history_length", "version")
+    __slots__ = ("records", "histories", "history_length", "version", "clock")
 
     def __init__(self, history_length: int = 16):
         self.records: dict[Any, BeliefRecord] = {}
         self.histories: dict[Any, deque[BeliefRecord]] = {}
         self.history_length = history_length
         self.version = 0
+        self.clock: Any = None      # zero-argument function giving the virtual time (`now` in terms)
 
     def set(self, fact: Any, value: Any, time: float, source: str, at: Any = None) -> BeliefRecord:
         """Believe `fact` has `value` (newest wins); returns the new record."""
@@ -98,6 +101,17 @@ class Beliefs:
         record = self.records.get(fact)
         return default if record is None else record.value
 
+    def about(self, fact: Any, at: Any) -> BeliefRecord | None:
+        """The record believed about `fact` at the time `at` (the current one, else the newest of the
+        bounded history with that `at`), or None."""
+        record = self.records.get(fact)
+        if record is not None and record.at == at:
+            return record
+        for old in reversed(self.histories.get(fact, ())):
+            if old.at == at:
+                return old
+        return None
+
     def history(self, fact: Any) -> list[BeliefRecord]:
         """Earlier records of a time-indexed fact, oldest first (bounded), then the current one."""
         out = list(self.histories.get(fact, ()))
@@ -125,6 +139,7 @@ class Commitment:
 
     `standing` commitments (the `commitments:` section) are executed at every tick and stay held;
     the others are done once. `kind` is "do" or "refrain" (a commitment not to do `action`).
+    `timed`: made for a later time (`... at TIME`); it waits, pending, until `due`.
     `request` is the message that made it (a REQUEST), for answering now/future requests.
     `why` says why it was refused, dropped, or how it ended.
     """
@@ -139,10 +154,12 @@ class Commitment:
     why: str = ""
     made_at: float = 0.0
     request: Any = None
+    timed: bool = False
 
     def to_trace(self) -> dict:
         return {"id": self.ident, "to": self.to, "action": self.action, "due": self.due,
-                "standing": self.standing, "kind": self.kind, "status": self.status, "why": self.why}
+                "standing": self.standing, "kind": self.kind, "status": self.status, "why": self.why,
+                "timed": self.timed, "made_at": self.made_at}
 
     def describe(self) -> str:
         action = show_value(self.action)
@@ -209,6 +226,7 @@ class MentalState:
     commitments: Commitments = field(default_factory=Commitments)
     capabilities: list = field(default_factory=list)
     tick: int = 0
+    capable: Any = field(default=None, repr=False)   # the interpreter's `capable`, set when it starts
 
     @property
     def version(self) -> int:
@@ -233,8 +251,26 @@ class MentalState:
         return any(c.action == action and (to is None or c.to == to) for c in self.commitments.held)
 
     def capable_of(self, action: Any) -> bool:
-        """Whether `action` was among the capabilities computed at the last tick."""
+        """Whether the agent is capable of `action` now (the interpreter's own test: capability rules
+        with their variables, macros, refrains); without an interpreter, whether `action` is among
+        the capabilities listed at the last tick."""
+        if self.capable is not None:
+            return self.capable(action)
         return action in self.capabilities
+
+    def believed_since(self, fact: Any) -> float | None:
+        """Since when (virtual s) the current belief about `fact` is held, or None."""
+        record = self.beliefs.get(fact)
+        return None if record is None else record.time
+
+    def belief_about(self, fact: Any, at: Any, default: Any = None) -> Any:
+        """The value believed for `fact` at the time `at` (AGENT0's `B(at, fact)`), or `default`."""
+        record = self.beliefs.about(fact, at)
+        return default if record is None else record.value
+
+    def pending(self) -> list[Commitment]:
+        """The held commitments waiting to be carried out (pending), timed ones with their due time."""
+        return [c for c in self.commitments.held if c.status == "pending" and c.kind == "do"]
 
     def snapshot(self) -> dict:
         """A JSON-ready picture of the three data bases."""
@@ -254,8 +290,8 @@ class MentalState:
                          f"[from {r.source}, t={r.time:g}]")
         lines.append("  commitments:")
         for c in self.commitments.held:
-            lines.append(f"    {c.describe()}  [{c.status}{', standing' if c.standing else ''}, "
-                         f"due {c.due:g}]")
+            lines.append(f"    {c.describe()}  [{c.status}{', standing' if c.standing else ''}"
+                         f"{', timed' if c.timed else ''}, due {c.due:g}]")
         for c in list(self.commitments.ended)[-8:]:
             lines.append(f"    ({c.status}) {c.describe()}  {c.why}")
         lines.append("  capabilities:")

@@ -6,8 +6,13 @@ passed as `it`. `run` is a generator (it may yield kernel commands: compute, cha
 - ELSE: the first capable alternative, in written order (strict priority);
 - OR: one capable alternative by the interpreter's choice policy ("first": the first capable in
   written order; "random": uniform among the capable ones, from the agent's seeded generator);
-- THEN (Seq): the steps in order; the sequence stops at a step that is not capable;
+- THEN (Seq): the steps in order; the sequence stops at a step that is not capable, and fails;
+- IF: when its mental condition holds, its action with the condition's bindings; else nothing;
+- BELIEVE / FORGET: a private belief update, at once;
 - a Call or Var runs the action value it names (a primitive, a macro, or a combinator value).
+
+`run` returns False when the action could not be carried out (a step or every alternative not
+capable when reached: the commitment then ends as "failed"), True otherwise.
 """
 
 from __future__ import annotations
@@ -101,7 +106,9 @@ class SeqPlan(Plan):
             if not step.capable(env, it):
                 it.note("sequence stopped", f"step {k + 1} not capable")
                 return False
-            yield from step.run(env, it)
+            ok = yield from step.run(env, it)
+            if ok is False:             # a step that could not be carried out fails the sequence
+                return False
         return True
 
 
@@ -152,6 +159,43 @@ class RefrainPlan(Plan):
         yield  # a generator like the others
 
 
+class IfPlan(Plan):
+    """`IF condition DO action`: capable when the condition fails (nothing to do) or the action is."""
+
+    __slots__ = ("condition", "action")
+
+    def __init__(self, node: ast.If):
+        self.condition = c.condition(node.condition)
+        self.action = plan(node.action)
+
+    def capable(self, env: dict, it: Any) -> bool:
+        solution = c.holds(self.condition, env, it)
+        return True if solution is None else self.action.capable(solution, it)
+
+    def run(self, env: dict, it: Any) -> Generator:
+        it.instructions += it.costs.rule
+        solution = c.holds(self.condition, env, it)
+        if solution is None:
+            return True
+        return (yield from self.action.run(solution, it))
+
+
+class BeliefUpdatePlan(Plan):
+    """BELIEVE(fact, value[, at]) / FORGET(fact): change the agent's own beliefs at once."""
+
+    __slots__ = ("value",)
+
+    def __init__(self, node: ast.Believe | ast.Forget):
+        self.value = c.term(c.action_term(node))
+
+    def capable(self, env: dict, it: Any) -> bool:
+        return True
+
+    def run(self, env: dict, it: Any) -> Generator:
+        return it.update_belief(self.value(env, it.beliefs))
+        yield  # a generator like the others
+
+
 def plan(node: Any) -> Plan:
     """Compile an action AST node into a Plan."""
     if isinstance(node, (ast.Call, ast.Var)):
@@ -160,6 +204,10 @@ def plan(node: Any) -> Plan:
         return SendPlan(node)
     if isinstance(node, ast.Refrain):
         return RefrainPlan(node)
+    if isinstance(node, (ast.Believe, ast.Forget)):
+        return BeliefUpdatePlan(node)
+    if isinstance(node, ast.If):
+        return IfPlan(node)
     if isinstance(node, ast.Else):
         return ElsePlan([plan(a) for a in node.alternatives])
     if isinstance(node, ast.Choice):

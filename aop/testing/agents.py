@@ -10,6 +10,8 @@ from __future__ import annotations
 from typing import Any, Iterable, Mapping
 
 from aop.lang import parse_source
+from aop.lang.checker import check_programs
+from aop.lang.diagnostics import DiagnosticError
 from aop.runtime import Kernel, Trace
 from aop.runtime.mental import show_value
 from aop.runtime.system import AgentSpec, System
@@ -22,8 +24,15 @@ def build_system(source: str, bindings: Mapping[str, Any] | None = None, *,
                  externals: Iterable[str] = ("world",), seed: int = 0, trace: bool = True,
                  **options: Any) -> System:
     """A system from `.aop` source text (every agent in it, unplaced), with `bindings` mapping an
-    agent name to its Actions registry or module, and external ports (default: "world")."""
+    agent name to its Actions registry or module, and external ports (default: "world").
+
+    The program is checked like `load_programs` does (the external ports count as agents it may
+    name): any error raises `DiagnosticError`; warnings are allowed."""
     program = parse_source(source, "<test>.aop")
+    externals = tuple(externals)
+    errors = [d for d in check_programs([program], assumed_agents=externals) if d.is_error]
+    if errors:
+        raise DiagnosticError(errors)
     kernel = Kernel(trace=Trace() if trace else None)
     specs = [AgentSpec(a, (bindings or {}).get(a.name), lines=program.lines) for a in program.agents]
     return System(kernel, specs, externals=externals, seed=seed, **options)
