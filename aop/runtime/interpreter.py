@@ -119,6 +119,9 @@ class CompiledAgent:
         # capability list is the same at every stage 3 (it is still charged per rule evaluated)
         self.capabilities_static = all(r.condition is None and not _mentions(r.action, ast.BeliefRef)
                                        for r in agent.capabilities)
+        # whether a capability can change with the time alone (`now` in a capability rule)
+        self.capabilities_read_time = any(_mentions((r.condition, r.action), ast.Now)
+                                          for r in agent.capabilities)
         self.commitment_plans: dict[Any, Plan] = {}
 
     @staticmethod
@@ -198,6 +201,8 @@ class Interpreter:
     def _capability_version(self) -> tuple[int, int]:
         """What the capabilities depend on: the beliefs' version, and the commitments' version when a
         capability rule reads commitments or a refrain is held (otherwise -1: commitments do not matter)."""
+        if self.compiled.capabilities_read_time:     # `now` in a rule: no caching across time
+            return self.beliefs.version, self.commitments.version, self.host.kernel.now
         if self._refrains or self.compiled.capabilities_read_commitments:
             return self.beliefs.version, self.commitments.version
         return self.beliefs.version, -1
@@ -489,8 +494,10 @@ class Interpreter:
         if not held:
             return
         capable = self.capable
+        now = self.host.kernel.now
+        # a timed commitment due now is checked when it runs (stage 4): refused if not capable then
         lost = [cm for cm in held if cm.kind == "do" and cm.status == "pending" and not cm.standing
-                and not capable(cm.action)]
+                and not (cm.timed and cm.due <= now) and not capable(cm.action)]
         for commitment in lost:
             if commitment.status == "pending":
                 self._end(commitment, "dropped", "no longer capable")
