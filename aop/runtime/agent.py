@@ -129,6 +129,7 @@ class RuntimeAgent:
         due_commitments = interp.due_commitments
         stages = self.trace_stages and kernel.trace is not None
         start = self.start
+        reads_time = interp.compiled.reads_time
         k = 0
         waited = False                     # the last command already waited until tick k's time
         idle_version = -1                  # mind version at the end of the last tick that did nothing
@@ -159,7 +160,8 @@ class RuntimeAgent:
                     self._stage("take_messages")
                 interp.take_messages(messages)
             version = beliefs.version + commitments.version
-            if messages or version != idle_version or self._futures or kernel.now >= interp.next_due:
+            if messages or version != idle_version or self._futures or kernel.now >= interp.next_due \
+                    or reads_time:
                 interp.instructions += costs.tick
                 if stages:
                     self._stage("fire_rules")
@@ -322,7 +324,8 @@ class RuntimeAgent:
                 self._miss(k, "actions")
 
     def _can_sleep(self) -> bool:
-        return (not self._queue and self._actions_idle and not self._futures and not self._port_held
+        return (not self.interp.compiled.reads_time
+                and not self._queue and self._actions_idle and not self._futures and not self._port_held
                 and not self.port.pending and not self.interp.replies and not self._held
                 and not any(c.standing and c.kind == "do" for c in self.interp.commitments.held))
 

@@ -122,6 +122,10 @@ class CompiledAgent:
         # whether a capability can change with the time alone (`now` in a capability rule)
         self.capabilities_read_time = any(_mentions((r.condition, r.action), ast.Now)
                                           for r in agent.capabilities)
+        # whether the time alone can make a rule fire or a capability change: then every tick runs
+        # the stages (an unchanged mind is not idle) and the agent never sleeps
+        self.reads_time = self.capabilities_read_time or any(
+            _mentions(r.condition, ast.Now) for r in agent.rules if not r.messages)
         self.commitment_plans: dict[Any, Plan] = {}
 
     @staticmethod
