@@ -484,3 +484,77 @@ def test_commitments_made_run_first_and_a_standing_one_fulfilled_in_the_tick_is_
     assert [n for n, *_ in log] == ["steer", "look", "steer"]   # tick 1: look&steer, once
     system.run(until=2.5)
     assert [n for n, *_ in log] == ["steer", "look", "steer", "steer"]   # tick 2: standing again
+
+
+def test_a_due_time_not_later_than_now_is_now():
+    log: list = []
+    system = build_system(TIMED.replace("ring at now + 5 s", "ring at now - 1 min"), clerk(log))
+    system.external("world").post("clerk", "REQUEST", "ring")
+    system.run(until=1.5)
+    assert log == [("ring", 1.0)]
+    (made,) = events(system, "commit", "clerk")
+    assert "due" not in made
+
+
+WAIT = """
+agent asker period 1 s
+commitments:
+    OBL(asker, ask at 1 s)
+macro ask:
+    DO REQUEST(sleeper, nap) now timeout 0.5 s THEN DO INFORM(sleeper, woke)
+agent sleeper period 1 s
+capabilities:
+    CAN(nap)
+rules:
+    COMMIT(REQUEST(?c, nap), true, (?c, nap))
+action nap()
+"""
+
+
+def test_a_now_type_timeout_is_an_event_not_a_failure():
+    sleeper = Actions("sleeper")
+
+    @sleeper.primitive("nap", instructions=0)
+    def nap(ctx):
+        yield delay(2.0)
+    system = build_system(WAIT, {"sleeper": sleeper})
+    system.run(until=4.0)
+    asker = system.agents["asker"].mind
+    assert asker.believes(("timeout", "nap"))
+    (done,) = events(system, "done", "asker")              # the sequence went on after the timeout
+    assert done["action"] == "ask" and not events(system, "failed", "asker")
+    assert system.agents["sleeper"].mind.believes("woke")
+
+
+def test_commitments_are_a_set():
+    log: list = []
+    system = build_system(TIMED, clerk(log))
+    world = system.external("world")
+    world.post("clerk", "REQUEST", "ring")
+    world.post("clerk", "REQUEST", "ring")
+    system.run(until=10.0)
+    assert len(events(system, "commit", "clerk")) == 1 and log == [("ring", 6.0)]
+
+
+STANDING_FAIL = """
+agent loop period 1 s
+commitments:
+    OBL(loop, both)
+capabilities:
+    CAN(first)
+    B(ready) -> CAN(second)
+action first()
+action second()
+macro both:
+    DO first THEN DO second
+"""
+
+
+def test_a_standing_commitment_that_stops_at_a_step_is_traced_failed_and_stays_held():
+    log: list = []
+    system = build_system(STANDING_FAIL, {"loop": recorder("loop", ["first", "second"], log)})
+    system.run(until=1.5)
+    failed = events(system, "failed", "loop")
+    assert len(failed) == 2 and all(e["standing"] and e["action"] == "both" for e in failed)
+    assert system.agents["loop"].mind.committed("both")
+    assert [n for n, *_ in log] == ["first", "first"]

@@ -137,8 +137,8 @@ class Beliefs:
 class Commitment:
     """An obligation: to `to`, do `action` (a value), due at `due` (virtual s).
 
-    `standing` commitments (the `commitments:` section) are executed at every tick and stay held;
-    the others are done once. `kind` is "do" or "refrain" (a commitment not to do `action`).
+    `standing` commitments (the `commitments:` section) run at every tick they are capable and not
+    already fulfilled, and stay held; the others are done once. `kind` is "do" or "refrain" (a commitment not to do `action`).
     `timed`: made for a later time (`... at TIME`); it waits, pending, until `due`.
     `request` is the message that made it (a REQUEST), for answering now/future requests.
     `why` says why it was refused, dropped, or how it ended.
