@@ -181,3 +181,10 @@ def test_an_inform_of_an_inform_is_an_error(tmp_path):
     source = "agent a period 1 s\ncommitments:\n OBL(a, m)\nmacro m:\n DO INFORM(a, INFORM(a, x))\n"
     with pytest.raises(DiagnosticError):
         parse_source(source, "t.aop")
+
+
+def test_the_papers_rule_form_takes_a_question_and_a_due_time():
+    rule = agent("agent a period 1 s\nrules:\n"
+                 " OBL(?c, REQUEST, INFORM(?c, depth), ?c, INFORM(?c, depth) at now + 1 s)\n").rules[0]
+    assert rule.form == "paper" and isinstance(rule.messages[0].content, ast.Send)
+    assert rule.commitments[0].due == ast.BinOp("+", ast.Now(None), ast.Number(1.0, "s", None), None)

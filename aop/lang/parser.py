@@ -178,11 +178,16 @@ class AstBuilder(Transformer):
         return _Part("can", self._nodes(c)[0], self._span(c))
 
     def paper_rule(self, c):
-        sender, kind, content, beneficiary, action = self._nodes(c)
+        n = self._nodes(c)
+        sender, kind, content, beneficiary, action = n[:5]
+        due = n[5].value if len(n) > 5 else None
         span = self._span(c)
+        if isinstance(content, ast.Send) and kind.value == "INFORM":
+            raise self._error("an INFORM pattern takes a fact here, not an INFORM (a REQUEST may "
+                              "ask for one)", content.span)
         message = ast.MessageCondition(kind.value, sender, self._content(kind.value, content),
                                        None, span)
-        commitment = ast.Commitment(beneficiary, action, span)
+        commitment = ast.Commitment(beneficiary, action, span, due)
         return ast.CommitRule((message,), None, (commitment,), "paper", span)
 
     def agent0_rule(self, c):
