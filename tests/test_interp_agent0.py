@@ -558,3 +558,20 @@ def test_a_standing_commitment_that_stops_at_a_step_is_traced_failed_and_stays_h
     assert len(failed) == 2 and all(e["standing"] and e["action"] == "both" for e in failed)
     assert system.agents["loop"].mind.committed("both")
     assert [n for n, *_ in log] == ["first", "first"]
+
+
+CONJ_ASK = CONJ + """
+agent ann period 1 s
+commitments:
+    OBL(ann, ask at 1 s)
+macro ask:
+    DO REQUEST(desk, order(soup)) future as answer
+"""
+
+
+def test_a_now_or_future_request_no_rule_takes_is_refused_even_with_conjunction_rules():
+    system = build_system(CONJ_ASK, {"desk": recorder("desk", ["serve"], [], {"serve": ("c", "item")})})
+    system.run(until=4.0)
+    ann = system.agents["ann"].mind
+    assert ann.believes(("refused", ("order", "soup")))
+    assert ann.belief("answer") == "no rule"

@@ -163,6 +163,10 @@ def _is_number(x: Any) -> bool:
     return t is float or t is int or (t is not bool and isinstance(x, (int, float)))
 
 
+is_number = _is_number
+"""Whether a value is a number (a bool is not)."""
+
+
 # --------------------------------------------------------------------------------------- patterns
 
 

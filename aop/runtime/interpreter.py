@@ -191,6 +191,7 @@ class Interpreter:
         self.failure: str | None = None    # why the running commitment's action could not be done
         self._ran: set = set()             # action values run for the commitments of tick _ran_tick
         self._ran_tick = -1
+        self._unanswered: list = []        # now/future REQUESTs no single-message rule took (this batch)
         self.mind.capable = self.capable
         self.beliefs.clock = lambda: host.kernel.now
 
@@ -290,19 +291,27 @@ class Interpreter:
                 self._unrequest(msg)
                 self._fire_message_rules("UNREQUEST", msg, content, None)
         if self.compiled.conjunction_rules:
-            self._fire_conjunctions(messages)
+            unanswered = self._unanswered
+            self._unanswered = []
+            used = self._fire_conjunctions(messages)
+            for msg in unanswered:
+                if not any(m is msg for m in used):
+                    self.replies.append((msg, (("refused", msg.content), "no rule")))
 
-    def _fire_conjunctions(self, messages: list) -> None:
+    def _fire_conjunctions(self, messages: list) -> list:
         """The rules whose message condition is a conjunction: each combination of distinct
         messages, taken together, that matches all its patterns (bindings shared), and then the
         mental condition."""
+        fired: list = []
         for rule in self.compiled.conjunction_rules:
             self.instructions += self.costs.rule
             for env, used in self._match_patterns(rule.patterns, 0, messages, {}, ()):
                 solutions = (env,) if rule.condition is None else rule.condition(env, self)
                 request = next((m for m in used if m.performative.value == "REQUEST"), None)
                 for solution in solutions:
+                    fired.extend(used)
                     self._commit_pairs(rule, solution, request)
+        return fired
 
     def _match_patterns(self, patterns: tuple, k: int, messages: list, env: dict, used: tuple):
         if k == len(patterns):
@@ -346,9 +355,11 @@ class Interpreter:
             for solution in solutions:
                 fired = True
                 self._commit_pairs(rule, solution, msg if kind == "REQUEST" else None)
-        if not fired and kind == "REQUEST" and msg.mode.value != "past" \
-                and not self.compiled.conjunction_rules:
-            self.replies.append((msg, (("refused", content), "no rule")))
+        if not fired and kind == "REQUEST" and msg.mode.value != "past":
+            if self.compiled.conjunction_rules:      # a conjunction of the batch may still take it
+                self._unanswered.append(msg)
+            else:
+                self.replies.append((msg, (("refused", content), "no rule")))
 
     def _unrequest(self, msg: Any) -> None:
         action = msg.content
@@ -389,7 +400,7 @@ class Interpreter:
         except c.Unbound as exc:
             self._emit("refuse", to=None, action=action, why=f"due time unknown: {exc}")
             return None
-        if not c._is_number(due):
+        if not c.is_number(due):
             self._emit("refuse", to=None, action=action, why=f"due time {show_value(due)} is not a number")
             return None
         return float(due)
