@@ -112,3 +112,13 @@ def test_waiting_agents_sleep_through_the_night(day):
     ticks = [e for e in trace.of_kind("tick") if e["agent"] == "airline"]
     assert len(ticks) < 60
     assert system.agents["airline"].ticks == int(system.kernel.now // 60) + 1
+
+
+def test_the_same_seed_gives_the_same_trace(example):
+    texts = []
+    for _ in range(2):
+        trace = Trace()
+        system, _ = example.build(trace=trace)
+        system.run(until=example.END_S)
+        texts.append(trace.to_jsonl_bytes())
+    assert texts[0] == texts[1]

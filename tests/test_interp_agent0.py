@@ -9,6 +9,7 @@ import pytest
 from aop.lang import DiagnosticError
 from aop.runtime.bindings import Actions
 from aop.runtime.channels import delay
+from aop.runtime.mental import show_value
 from aop.testing import build_system, expect_belief, expect_commitment
 
 
@@ -449,7 +450,8 @@ def test_mind_capable_of_agrees_with_the_interpreter_for_a_rule_with_a_variable(
     assert host.interp.capable(("greet", "bob"))
     assert host.mind.capable_of(("greet", "bob"))
     assert not host.mind.capable_of(("wave", "bob"))
-    assert host.mind.capabilities == ["greet(?who)"]       # listed as written, not "<?who>"
+    assert host.mind.capabilities == [("greet", "?who")]   # the unbound variable as "?who"
+    assert show_value(host.mind.capabilities[0]) == "greet(?who)"
 
 
 def test_build_system_runs_the_checker_like_load_programs():

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from typing import Any, Generator
 
 from aop.lang import ast
-from aop.lang.checker import show
 
 from . import compile as c
 from .mental import Commitment, MentalState, show_value
@@ -74,7 +73,7 @@ class _Capability:
     action_term: Any               # term fn (to list the capabilities)
     condition: Any                 # condition fn or None
     span: ast.Span
-    shown: str = ""                # the target as written (listed when a variable stays unbound)
+    variables: tuple = ()          # the target's variables (listed as ?name when left unbound)
 
 
 @dataclass(frozen=True)
@@ -102,7 +101,8 @@ class CompiledAgent:
                                     for o in agent.commitments]
         self.capabilities = [_Capability(c.pattern(c.action_term(r.action)), c.term(c.action_term(r.action)),
                                          c.condition(r.condition) if r.condition is not None else None,
-                                         r.span, show(r.action)) for r in agent.capabilities]
+                                         r.span, tuple(sorted(c.variables(c.action_term(r.action)))))
+                             for r in agent.capabilities]
         rules = [self._rule(r) for r in agent.rules]
         self.message_rules = {kind: [r for r in rules if r.kind == kind and not r.patterns]
                               for kind in ("INFORM", "REQUEST", "UNREQUEST")}
@@ -777,12 +777,17 @@ def _bind_params(params: tuple[str, ...], action: Any) -> dict | None:
 
 
 def _instantiate(rule: _Capability, env: dict, beliefs: Any) -> Any:
-    """The action a capability rule allows, for the list: its value, or as written when a variable
-    stays unbound (`greet(?who)`: any `greet(...)`)."""
+    """The action a capability rule allows, for the list: its value, a variable the condition left
+    unbound shown as `?name` (`greet(?who)`: any `greet(...)`)."""
+    missing = [name for name in rule.variables if name not in env]
+    if missing:
+        env = dict(env)
+        for name in missing:
+            env[name] = "?" + name
     try:
         return rule.action_term(env, beliefs)
-    except c.Unbound:
-        return rule.shown
+    except c.Unbound as exc:
+        return f"<{exc}>"
 
 
 def _wanting(trace: Any, kind: str) -> Any:

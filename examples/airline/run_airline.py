@@ -63,7 +63,7 @@ def main() -> None:
     trace = Trace()
     system, passes = build(trace=trace)
     system.run(until=END_S)
-    for e in trace.events:
+    for e in trace:
         if e["kind"] in OUTCOMES:
             due = f" due {clock(e['due'])}" if "due" in e else ""
             why = f" ({e['why']})" if e.get("why") else ""
