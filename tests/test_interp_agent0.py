@@ -577,3 +577,42 @@ def test_a_now_or_future_request_no_rule_takes_is_refused_even_with_conjunction_
     ann = system.agents["ann"].mind
     assert ann.believes(("refused", ("order", "soup")))
     assert ann.belief("answer") == "no rule"
+
+
+def test_a_due_time_that_cannot_be_evaluated_refuses_the_commitment():
+    log: list = []
+    system = build_system(TIMED.replace("ring at now + 5 s", "ring at opening + 5 s"), clerk(log))
+    system.external("world").post("clerk", "REQUEST", "ring")
+    system.run(until=10.0)
+    assert log == [] and not events(system, "commit", "clerk")
+    (refused,) = events(system, "refuse", "clerk")
+    assert refused["why"] == "due time unknown: opening"
+
+
+REFRAIN_MACRO = """
+agent worker period 1 s
+capabilities:
+    CAN(strike)
+    CAN(work)
+rules:
+    COMMIT(REQUEST(?c, stop), true, (?c, stop))
+    COMMIT(REQUEST(?c, work), true, (?c, work))
+action strike()
+action work()
+macro stop:
+    DO strike THEN DO REFRAIN(work)
+"""
+
+
+def test_refrain_in_a_macro_is_held_to_the_agent_the_commitment_is_to():
+    log: list = []
+    system = build_system(REFRAIN_MACRO, {"worker": recorder("worker", ["strike", "work"], log)},
+                          externals=["boss", "ann"])
+    system.external("boss").post("worker", "REQUEST", "stop")
+    system.run(until=1.5)
+    (held,) = [c for c in system.agents["worker"].mind.commitments.held if c.kind == "refrain"]
+    assert held.to == "boss" and held.action == "work"
+    system.external("ann").post("worker", "REQUEST", "work")
+    system.run(until=2.5)
+    assert events(system, "refuse", "worker")[-1]["action"] == "work"
+    assert [n for n, *_ in log] == ["strike"]
