@@ -616,3 +616,20 @@ def test_refrain_in_a_macro_is_held_to_the_agent_the_commitment_is_to():
     system.run(until=2.5)
     assert events(system, "refuse", "worker")[-1]["action"] == "work"
     assert [n for n, *_ in log] == ["strike"]
+
+
+def test_believe_with_a_time_makes_a_belief_about_that_time():
+    source = """
+agent diary period 1 s
+commitments:
+    OBL(diary, write at 2 s)
+macro write:
+    DO BELIEVE(10:00, meeting(ann), room1) THEN DO BELIEVE(11:00, meeting(ann), room2)
+"""
+    system = build_system(source)
+    system.run(until=3.0)
+    mind = system.agents["diary"].mind
+    assert mind.belief_about(("meeting", "ann"), 10 * 3600.0) == "room1"
+    assert mind.belief_about(("meeting", "ann"), 11 * 3600.0) == "room2"
+    assert mind.believed_since(("meeting", "ann")) == pytest.approx(2.0, abs=1e-3)
+    assert mind.beliefs.get(("meeting", "ann")).source == "self"
