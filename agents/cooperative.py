@@ -35,8 +35,8 @@ from aop.plants.grid import WindowSearchResult
 
 from .automaton import (ATTENTION, FIG7, NO_INPUT, SURVEY, TERRAIN_FOLLOWING,
                         FAR_OBSTACLE, NEAR_OBSTACLE, CLEAR, PASSED_REFERENCE, Percepts, input_symbol)
-from .guidance import (Fan, GuidanceParams, LawOutput, angle_of_attack, carriage_speed, first_version,
-                       los_pitch, los_target, pitch_command, pursuit)
+from .guidance import (Fan, GuidanceParams, LawOutput, Percept, angle_of_attack, carriage_speed,
+                       first_version, los_pitch, los_target, pitch_command, pursuit, survey_beam_deg)
 
 Platform = Literal["vehicle", "carriage"]
 TerrainLaw = Literal["tf1", "pursuit"]
@@ -72,20 +72,6 @@ class BeamLayout:
     def fan_indices(self) -> tuple[int, ...]:
         """Indices in fan order: down, middle…, forward."""
         return (self.down, *self.middle, self.forward)
-
-
-@dataclass(frozen=True)
-class Percept:
-    """One guidance sample's inputs: position (m), pitch θ (rad), depth rate ż (m/s, + diving), the
-    ping's ranges (m) and echo flags, and the transducers' actual body angles (deg) at the ping."""
-
-    x: float
-    z: float
-    theta: float
-    depth_rate: float
-    ranges: np.ndarray
-    echo: np.ndarray
-    angles_deg: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -291,30 +277,3 @@ class CooperativePilot(_PilotBase):
             return nominal
         free = answer.free_above_m if answer is not None else 0.0
         return survey_beam_deg(percept, self.reference, self.params.z0, self.beam_limits_deg, free)
-
-
-def survey_beam_deg(percept: Percept, reference: tuple[float, float], z0: float,
-                    limits_deg: tuple[float, float], free_above_m: float = 0.0,
-                    half_width_rad: float = math.radians(5.0)) -> float:
-    """The steered beam's body angle in survey (test 7): over the reference obstacle, at the lowest
-    height above it that the map does not yet know to be free.
-
-    §5: the survey helps the mapper "provide more information about a particular site of the
-    terrain", the steerable beam being "an action with the same purpose"; §7: the search for free
-    spaces "finishes as soon as enough free spaces are found". The mapper's question is the free
-    space *over* the highest obstacle, inside its window (Fig. 6), and the vehicle passes z0 over
-    it, so the beam looks on the reference's vertical at the frontier of the free space the mapper
-    last reported (`free_above_m`, the height of FREE cells directly above the obstacle), within
-    [h_min, z0]: h_min = r tan σφ + 0.1 m keeps the beam's lower edge over the obstacle's top at
-    the range r (no echo from the obstacle itself, so the sector marks the cells over it free).
-    Each ping extends the known free column upward until it reaches z0. Aiming at the LOS target z0
-    *above* the obstacle instead sends the beam past the window into the tank's far side.
-    Clamped to the motor's travel `limits_deg`.
-    """
-    x, z = reference
-    r = math.hypot(x - percept.x, z - percept.z)
-    floor = r * math.tan(half_width_rad) + 0.1
-    height = min(z0, max(floor, free_above_m if math.isfinite(free_above_m) else 0.0))
-    world = math.degrees(math.atan2(x - percept.x, (z - height) - percept.z))
-    low, high = limits_deg
-    return float(min(high, max(low, world - math.degrees(percept.theta))))

@@ -1,14 +1,16 @@
 """The mapper's primitive actions (agents/mapper.aop): the occupancy grid of the paper's §4.3.
 
-- `scroll.map`: keep the vehicle inside the grid — when it drifts more than 10 % of the grid's side
-  from its home position (30 % from the rear edge, 35 % from the top), move the origin, keeping the
+- `locate.vehicle` (sense): how far the vehicle is from its home position on the grid (30 % from
+  the rear edge, 35 % from the top), as a fraction of the side; mapper.aop decides to scroll when
+  that exceeds its `scroll.drift` (10 %), and `recentre.map` (act) moves the origin, keeping the
   overlap (plants/grid.py `scroll_to`);
 - `update.grid`: fold the newest sonar `data` into the map, every beam's sector marked by eq. 20's
   ideal radial sensor (or the log-odds option), at the *estimated* position and pitch;
-- `search.window`: the Fig. 6 window search from the pilot's `reference.coordinates` (x, z) and,
-  when the pilot gives it as a third element, the height of free space it needs over the obstacle
-  (its margin z0: "enough free space"; otherwise up to the window's top); believes
-  `highest.obstacle` (the whole `WindowSearchResult`) and `clearance` (free space over it or not).
+- `search.window(x, z, height)`: the Fig. 6 window search from the point mapper.aop takes from the
+  pilot's `reference.coordinates`, with the height of free space wanted over the obstacle (the
+  pilot's margin z0: "enough free space"); believes `highest.obstacle` (the whole
+  `WindowSearchResult`), `window.obstacle` and `window.space`, from which mapper.aop derives
+  `clearance`.
 
 The grid lives in the agent's environment (`MapperEnvironment`), the mapper's own memory.
 """
@@ -26,7 +28,7 @@ from aop.runtime.bindings import Actions
 actions = Actions("mapper")
 
 # The vehicle's home on the grid, as fractions of its side: room ahead and below, where the beams look.
-HOME_X, HOME_Z, DRIFT = 0.3, 0.35, 0.1
+HOME_X, HOME_Z = 0.3, 0.35
 
 
 @dataclass
@@ -41,17 +43,33 @@ class MapperEnvironment:
     _last: object = None
 
 
-@actions.primitive("scroll.map", instructions=300)
-def scroll_map(ctx) -> bool:
-    """Scroll the grid so the estimated position stays near its home on the grid."""
+def _home(grid: OccupancyGrid, data) -> tuple[float, float]:
+    side = grid.n * grid.cell
+    return data.x - HOME_X * side, data.z - HOME_Z * side
+
+
+@actions.primitive("locate.vehicle", instructions=200)
+def locate_vehicle(ctx) -> bool:
+    """Believe map.drift: how far the estimated position is from its home on the grid (the larger
+    of the two offsets, as a fraction of the grid's side)."""
     data = ctx.belief("data")
-    if data is None:
+    if not hasattr(data, "ranges"):
         return False
     grid = ctx.env.grid
     side = grid.n * grid.cell
+    hx, hz = _home(grid, data)
     x0, z0 = grid.origin
-    if abs(data.x - (x0 + HOME_X * side)) > DRIFT * side or abs(data.z - (z0 + HOME_Z * side)) > DRIFT * side:
-        grid.scroll_to((data.x - HOME_X * side, data.z - HOME_Z * side))
+    ctx.believe("map.drift", max(abs(hx - x0), abs(hz - z0)) / side)
+    return True
+
+
+@actions.primitive("recentre.map", instructions=300)
+def recentre_map(ctx) -> bool:
+    """Scroll the grid (plants/grid.py `scroll_to`) so the vehicle is at its home again."""
+    data = ctx.belief("data")
+    if not hasattr(data, "ranges"):
+        return False
+    ctx.env.grid.scroll_to(_home(ctx.env.grid, data))
     return True
 
 
@@ -74,18 +92,17 @@ def update_grid(ctx):
 
 
 @actions.primitive("search.window", instructions=0)
-def search_window(ctx):
-    """The Fig. 6 search from the pilot's reference coordinates: believe highest.obstacle, clearance."""
+def search_window(ctx, x, z, height):
+    """The Fig. 6 search from (x, z), the free space over the obstacle checked up to `height` m
+    (whole cells; 0: up to the window's top row): believe highest.obstacle, window.obstacle,
+    window.space."""
     env = ctx.env
-    origin = ctx.belief("reference.coordinates")
-    if origin is None or not all(math.isfinite(v) for v in origin):
+    if not all(math.isfinite(v) for v in (x, z, height)):
         return False
-    needed = None
-    if len(origin) > 2 and math.isfinite(origin[2]) and origin[2] > 0:
-        needed = max(1, int(math.ceil(float(origin[2]) / env.grid.cell - 1e-9)))
-    result = env.grid.window_search((float(origin[0]), float(origin[1])), size=env.window_cells,
-                                    clearance_cells=needed)
+    needed = max(1, int(math.ceil(float(height) / env.grid.cell - 1e-9))) if height > 0 else None
+    result = env.grid.window_search((float(x), float(z)), size=env.window_cells, clearance_cells=needed)
     yield ctx.compute(instructions=4 * env.window_cells ** 2)
     ctx.believe("highest.obstacle", result)
-    ctx.believe("clearance", bool(result.found and result.free_over))
+    ctx.believe("window.obstacle", "found" if result.found else "none")
+    ctx.believe("window.space", "free" if result.free_over else "occupied")
     return True

@@ -1,28 +1,29 @@
-"""The pilot's primitive actions (agents/pilot.aop): the cooperative guidance of §4.3 the AOP way (§5).
+"""The pilot's primitive actions (agents/pilot.aop): what the pilot senses and how it acts.
 
-The decisions live in pilot.aop: `check.data&go` = `assess.maneuvers` (perceive, consult the mapper
-when needed, update the beliefs on the safety of each maneuver) then `keep.maneuvering`, whose ELSE
-priorities pick the maneuver believed safe. These functions are the numbers behind the decisions,
-with the same laws and the same input derivation as the reference pilot (agents/cooperative.py,
-agents/automaton.py):
+Every decision of the cooperative guidance (§4.3 the AOP way, §5) is in pilot.aop: the Fig. 7
+inputs, the safety of each maneuver (belief rules), the reference point, when to consult or probe
+the mapper, the degraded mode without it, emerging and cruising. These functions only
 
-- `perceive`: the sonar `data` as a `Percept`; the terrain-following command (the scenario's law);
-  the forward obstacle; whether the mapper must be asked and where (`reference.coordinates`): on a
-  far forward obstacle in q0 (input 1), and about the reference point in q1, q2 and q3;
-- `update.safety`: the Fig. 7 input symbol (`automaton.input_symbol`) from the percepts and the
-  mapper's answer to *this* sample's query; the reference point kept as the reference pilot keeps
-  it; the transition δ(state, symbol) believed as "the next state's maneuver is safe, every other
-  unsafe" (tf1/pursuit pilots only ever believe follow.terrain safe);
-- the maneuvers: q0 `follow.terrain` = the terrain-following law; q1 `investigate.terrain` and q2
-  `careful.terrain.following` = the law when the mapper reports free space over the reference, else
-  max(TF, LOS to it); q3 `collision.avoidance.near.terrain` = max(TF, LOS to the reference point)
-  (pure LOS on the sample it starts from q0 by input 5). Each sends its command to the plant over the
-  command channel (it crosses the link to the plant's transputer) and, in q1 with a steerable
-  forward sounder (test 7), the beam's commanded angle.
+- *sense*: `perceive` turns the sonar `data` into numeric beliefs — the forward beam's range and
+  whether it looks forward, the forward obstacle's point and the line of sight (LOS) to it, the
+  distance to the reference point the mind holds, whether it has been passed and the LOS to it,
+  whether the bed is within range, how long a beam has repeated the very same echo, how long the
+  downward beam has been silent, the ping's time and the vehicle's position; `read.answer` turns
+  the mapper's answer into `mapper.free`, `mapper.point` and the LOS to it;
+- *act*: each maneuver computes its command with the guidance laws (agents/guidance.py, through
+  the scenario's laws object) and sends it to the plant, and records what it is doing as
+  `B(current.maneuver, name)`: the maneuver state of Fig. 7 is the maneuver being carried out.
 
-In the AOP version the maneuver run at a sample is the one the beliefs just updated make safe: the
-automaton's *next* state. Every sample is traced as kind "pilot" (symbol, state, command) and each
-state change as kind "state"; `PilotEnvironment.states` logs (time, state) for `state_time_s`.
+The LOS angles are sensed because comparing two of them ("the forward obstacle's LOS is steeper")
+needs the bounded atan of eq. 9, which the language has no business computing; the distance is
+sensed for the same reason (a square root). No primitive believes the safety of a maneuver: those
+beliefs are derived, and `ctx.believe` refuses a derived fact.
+
+Every sample is traced as kind "pilot" (the maneuver, its state label, the input symbol, the
+maneuvers believed safe at the choice, the command) and each state change as kind "state";
+`PilotEnvironment.states` logs (time, state) for `state_time_s`; `PilotEnvironment.samples_log`
+keeps each sample's percept and mapper answer for the independent check against the reference
+pilot (tests/test_equivalence.py).
 """
 
 from __future__ import annotations
@@ -36,23 +37,22 @@ import numpy as np
 
 from aop.runtime.bindings import Actions
 
-from .automaton import (ATTENTION, CLEAR, COLLISION_AVOIDANCE, FAR_OBSTACLE, FIG7, NEAR_OBSTACLE, NO_INPUT,
-                        PASSED_REFERENCE, SURVEY, TERRAIN_FOLLOWING, Percepts, input_symbol)
-from .cooperative import Percept, TerrainFollowingPilot, survey_beam_deg
-from .guidance import limit_pitch_step
+from .guidance import Percept, limit_pitch_step, survey_beam_deg
 
 actions = Actions("pilot")
 
-MANEUVERS = {TERRAIN_FOLLOWING: "follow.terrain", SURVEY: "investigate.terrain",
-             ATTENTION: "careful.terrain.following", COLLISION_AVOIDANCE: "collision.avoidance.near.terrain"}
-OTHER_MANEUVERS = ("cruise.at.constant.depth", "emerge")
+#: The maneuver states of Fig. 7 by the maneuver that carries each out (the others keep no label
+#: of the paper: they are traced under their own names).
+STATE_OF = {"follow.terrain": "q0", "investigate.terrain": "q1", "careful.terrain.following": "q2",
+            "collision.avoidance.near.terrain": "q3", "cruise.at.constant.depth": "cruise",
+            "emerge": "emerge"}
+MANEUVERS = tuple(STATE_OF)
 
-# Graceful degradation (the paper's §2.1.1; docs/faults.md): the mapper is believed unavailable
-# after this many consecutive queries without an answer in time (3 × the 0.2 s timeout: over a
-# second of silence, three guidance samples), and meanwhile the pilot follows the terrain with its
-# reference altitude z0 raised by this factor — the map's view of obstacles beyond the sonar's
-# beams is lost, so the margin that view bought is taken back in altitude.
-MAPPER_TIMEOUTS_UNAVAILABLE = 3
+# Graceful degradation (the paper's §2.1.1; docs/faults.md): pilot.aop believes the mapper
+# unavailable after three consecutive unanswered consultations and then derives
+# `B(terrain.margin, wide)`; the laws then run with the reference altitude z0 raised by this factor —
+# the map's view of obstacles beyond the sonar's beams is lost, so the margin it bought is taken
+# back in altitude.
 WIDE_MARGIN_FACTOR = 1.5
 
 
@@ -60,40 +60,34 @@ WIDE_MARGIN_FACTOR = 1.5
 class PilotEnvironment:
     """What the pilot's actions work on.
 
-    `laws`: a reference-pilot object giving the laws (TF, LOS, bounds, the carriage's speed) for the
-    scenario's platform and law; `cooperative`: False for tf1/pursuit; `command_channel`: the kernel
-    channel to the plant's actuator driver; `make_command(value, beam_deg)`: the message it carries;
-    `steerable`, `beam_limits_deg`: the forward sounder's motor (test 7). The rest is the pilot's
-    working memory between its actions and the state log.
+    `laws`: the laws object of the scenario's platform and law (TF, LOS, fan, bounds, the
+    carriage's speed); `cooperative`: False for tf1/pursuit; `command_channel`: the kernel channel
+    to the plant's actuator driver; `make_command(value, beam_deg)`: the message it carries;
+    `steerable`, `beam_limits_deg`: the forward sounder's motor (test 7). The rest is what sensing
+    keeps between pings, the state log, and the record of each sample.
     """
 
-    laws: TerrainFollowingPilot
+    laws: Any
     cooperative: bool
     command_channel: Any
     make_command: Any
     steerable: bool = False
     beam_limits_deg: tuple[float, float] = (0.0, 180.0)
-    state: str = TERRAIN_FOLLOWING
-    reference: tuple[float, float] | None = None
-    states: list[tuple[float, str]] = field(default_factory=lambda: [(0.0, TERRAIN_FOLLOWING)])
+    state: str = "q0"
+    states: list[tuple[float, str]] = field(default_factory=lambda: [(0.0, "q0")])
     samples: int = 0
-    # per sample
     percept: Percept | None = None
-    tf: float = 0.0
-    forward: tuple[float, float] | None = None
-    query_time: float = math.nan
-    mapper_free: bool | None = None
     answer: Any = None
-    symbol: int = NO_INPUT
-    pure_los: bool = False
-    los_point: tuple[float, float] | None = None
+    last_data: Any = None
     last_pitch_command: float | None = None
-    # graceful degradation: the mapper's health as the pilot sees it
+    beam_runs: dict[int, tuple[float, float, bool]] = field(default_factory=dict)  # since, range, echo
+    down_echo_at: float = math.nan
+    samples_log: list[dict] = field(default_factory=list)
+    # the mapper's health as the pilot's beliefs say it, for degraded_s
     mapper_available: bool = True
-    mapper_misses: int = 0                      # consecutive queries unanswered in time
     unavailable_since: float = math.nan
     degraded: list[tuple[float, float]] = field(default_factory=list)   # closed (from, to) spans
-    wide_laws: TerrainFollowingPilot | None = None
+    wide_laws: Any = None
 
     def degraded_s(self, now: float) -> float:
         """Seconds the pilot has believed the mapper unavailable, up to `now`."""
@@ -101,219 +95,200 @@ class PilotEnvironment:
         return sum(b - a for a, b in self.degraded) + open_span
 
 
+def _set(ctx, fact: str, value: Any) -> None:
+    """Believe `fact` only when its value changes (a belief's `since` is when it last changed)."""
+    if ctx.belief(fact) != value:
+        ctx.believe(fact, value)
+
+
+def _drop(ctx, fact: str) -> None:
+    if ctx.belief(fact) is not None:
+        ctx.forget(fact)
+
+
+def _point(p) -> tuple[str, float, float]:
+    return ("point", float(p[0]), float(p[1]))
+
+
+# ----------------------------------------------------------------------------------- sensing
+
 @actions.primitive("perceive", instructions=2500)
 def perceive(ctx) -> bool:
-    """Read `data`; compute the terrain-following command; decide whether to ask the mapper."""
+    """Turn the newest sonar `data` into numeric beliefs (module doc)."""
     env: PilotEnvironment = ctx.env
     data = ctx.belief("data")
-    if data is None:
+    if not hasattr(data, "ranges"):                  # before the first ping (the bare fact `data`)
         return False
     laws = env.laws
+    if env.samples == 0:                             # the guidance's constants, once
+        p = laws.params
+        ctx.believe("guidance", "cooperative" if env.cooperative else "terrain.following")
+        ctx.believe("survey.limit", float(p.survey_range))
+        ctx.believe("collision.limit", float(p.collision_range))
+        ctx.believe("margin", float(p.z0))
     percept = Percept(data.x, data.z, data.theta, data.z_rate, np.asarray(data.ranges),
                       np.asarray(data.echo), np.asarray(data.mount_deg))
     env.percept = percept
     env.samples += 1
-    env.tf, _ = _following_laws(env).terrain_following(percept)
-    env.forward = laws.forward_point(percept) if laws.forward_looking(percept) else None
-    env.answer, env.mapper_free, env.query_time = None, None, math.nan
-    origin = None
-    if env.cooperative:
-        if env.state != TERRAIN_FOLLOWING and env.reference is not None:
-            origin = env.reference                                   # q1, q2, q3: about the reference
-        elif env.state == TERRAIN_FOLLOWING and env.forward is not None:
-            fan = laws.fan(percept)
-            if fan.forward_echo and laws.params.collision_range <= fan.forward < laws.params.survey_range:
-                origin = env.forward                                 # input 1: about the obstacle
-    if env.cooperative and not env.mapper_available and origin is None:
-        origin = _probe_origin(env)
-    if origin is not None:
-        # The window's origin and the free height the pilot needs over the obstacle: its margin z0
-        # (it passes z0 over the highest obstacle), "enough free space" (§7, mapper.py).
-        ctx.believe("reference.coordinates", (float(origin[0]), float(origin[1]), float(laws.params.z0)))
-    needed = "needed" if origin is not None else "unneeded"
-    if ctx.belief("mapper.query") != needed:
-        ctx.believe("mapper.query", needed)
-    return True
-
-
-@actions.primitive("prepare.query", instructions=100)
-def prepare_query(ctx) -> bool:
-    """Remember when this sample's query went out: only an answer believed since counts."""
-    ctx.env.query_time = ctx.now
-    return True
-
-
-@actions.primitive("go.on", instructions=20)
-def go_on(ctx) -> bool:
-    """No consultation this sample."""
-    return True
-
-
-def _fresh_answer(ctx, env: PilotEnvironment) -> Any:
-    """The mapper's window result believed since this sample's query (None: not asked, or timed out)."""
-    if math.isnan(env.query_time):
-        return None
-    record = ctx.mind.beliefs.records.get("highest.obstacle")
-    if record is None or record.time < env.query_time or record.source != "mapper":
-        return None
-    return record.value
-
-
-@actions.primitive("update.safety", instructions=3000)
-def update_safety(ctx) -> bool:
-    """Fig. 7 as belief updating: the input symbol, the reference point, the safe maneuver."""
-    env: PilotEnvironment = ctx.env
-    if env.percept is None:
-        return False
-    laws, percept, state = env.laws, env.percept, env.state
-    if not env.cooperative:
-        next_state, symbol = TERRAIN_FOLLOWING, NO_INPUT
+    env.answer = None
+    if data is not env.last_data:
+        env.last_data = data
+        _track_beams(env, data)
+    fan = laws.fan(percept)
+    looking = laws.forward_looking(percept)
+    forward = laws.forward_point(percept) if looking else None
+    ctx.believe("ping.time", float(data.time))
+    ctx.believe("position", _point((percept.x, percept.z)))
+    _set(ctx, "forward.looking", bool(looking))
+    ctx.believe("forward.range", float(fan.forward))
+    if forward is not None:
+        ctx.believe("forward.obstacle", _point(forward))
+        ctx.believe("forward.los", laws.los(percept, forward)[0])
     else:
-        answer = _fresh_answer(ctx, env)
-        env.answer = answer
-        _track_mapper(ctx, env, answer)
-        env.mapper_free = None if answer is None else bool(answer.found and answer.free_over)
-        fan = laws.fan(percept)
-        reference = env.reference if state != TERRAIN_FOLLOWING else None
-        percepts = Percepts(
-            forward_range=fan.forward, forward_echo=fan.forward_echo,
-            forward_looking=laws.forward_looking(percept),
-            mapper_free=env.mapper_free,
-            reference_distance=None if reference is None else
-            math.hypot(reference[0] - percept.x, reference[1] - percept.z),
-            passed_reference=reference is not None and percept.x > reference[0])
-        symbol = input_symbol(state, percepts, laws.params.survey_range, laws.params.collision_range)
-        forward = env.forward
-        env.pure_los, env.los_point = False, None
-        # The reference point, kept exactly as the reference pilot keeps it (agents/cooperative.py).
-        if state == TERRAIN_FOLLOWING:
-            if symbol == FAR_OBSTACLE and forward is not None:
-                env.reference = (answer.x, answer.z) if answer is not None and answer.found else forward
-            elif symbol == NEAR_OBSTACLE and forward is not None:
-                env.reference, env.pure_los = forward, True
-        elif state in (SURVEY, ATTENTION):
-            if symbol == NEAR_OBSTACLE and forward is not None:
-                env.reference = _steeper(laws, percept, env.reference, forward)
-            elif symbol == PASSED_REFERENCE:
-                env.reference = None
-            else:
-                point = (answer.x, answer.z) if answer is not None and answer.found else env.reference
-                if symbol == CLEAR:
-                    env.reference = point
-                env.los_point = point
-        else:
-            if symbol == PASSED_REFERENCE:
-                env.reference = None
-            else:
-                if answer is not None and answer.found:
-                    env.reference = (answer.x, answer.z)
-                if forward is not None and fan.forward < laws.params.survey_range:
-                    env.reference = _steeper(laws, percept, env.reference, forward)
-        next_state = FIG7.step(state, symbol)
-        if next_state != TERRAIN_FOLLOWING and env.reference is None:
-            next_state = TERRAIN_FOLLOWING          # nothing to survey or avoid without a reference
-        if not env.mapper_available and next_state in (SURVEY, ATTENTION):
-            next_state = TERRAIN_FOLLOWING          # survey and attention need the map
-    env.symbol = symbol
-    safe = MANEUVERS[next_state]
-    for maneuver in (*MANEUVERS.values(), *OTHER_MANEUVERS):
-        value = "safe" if maneuver == safe else "unsafe"
-        if ctx.belief(maneuver) != value:
-            ctx.believe(maneuver, value)
-    if next_state != env.state:
-        env.state = next_state
-        env.states.append((ctx.now, next_state))
-        ctx.emit("state", state=next_state, symbol=symbol, previous=state)
+        _drop(ctx, "forward.obstacle")
+        _drop(ctx, "forward.los")
+    reference = ctx.belief("reference")
+    if type(reference) is tuple and len(reference) == 3:
+        rx, rz = reference[1], reference[2]
+        ctx.believe("reference.distance", math.hypot(rx - percept.x, rz - percept.z))
+        _set(ctx, "reference.passed", bool(percept.x > rx))
+        ctx.believe("reference.los", laws.los(percept, (rx, rz))[0])
+    else:
+        for fact in ("reference.distance", "reference.passed", "reference.los"):
+            _drop(ctx, fact)
+    echo = np.asarray(data.echo)
+    bed = [i for i in (laws.layout.down, *laws.layout.middle)]
+    _set(ctx, "bottom.in.range", bool(echo[bed].any()))
+    frozen = max((data.time - since for i, (since, _, e) in env.beam_runs.items() if e), default=0.0)
+    _set(ctx, "beam.frozen.s", float(frozen))
+    silent = 0.0 if bool(echo[laws.layout.down]) or math.isnan(env.down_echo_at) else data.time - env.down_echo_at
+    _set(ctx, "down.silent.s", float(silent))
     return True
 
 
-# ------------------------------------------------------------------------- graceful degradation
+def _track_beams(env: PilotEnvironment, data: Any) -> None:
+    """For each beam the laws use, since when (ping time) it has read the very same echo; and when
+    the downward beam last had an echo."""
+    layout = env.laws.layout
+    for i in layout.fan_indices:
+        rng, echo = float(data.ranges[i]), bool(data.echo[i])
+        run = env.beam_runs.get(i)
+        if run is None or run[2] != echo or (echo and run[1] != rng):
+            env.beam_runs[i] = (float(data.time), rng, echo)
+    if bool(data.echo[layout.down]) or math.isnan(env.down_echo_at):
+        env.down_echo_at = float(data.time)
 
-def _following_laws(env: PilotEnvironment) -> TerrainFollowingPilot:
-    """The laws the terrain-following command comes from: the scenario's, or while the mapper is
-    unavailable the same laws with z0 × WIDE_MARGIN_FACTOR."""
-    if env.mapper_available:
+
+@actions.primitive("read.answer", instructions=300)
+def read_answer(ctx) -> bool:
+    """The mapper's answer believed since this sample's query (pilot.aop forgets the old one when
+    it asks): `mapper.free`, and when the window holds an obstacle `mapper.point` and `mapper.los`."""
+    env: PilotEnvironment = ctx.env
+    record = ctx.mind.beliefs.records.get("highest.obstacle")
+    answer = record.value if record is not None and record.source == "mapper" \
+        and hasattr(record.value, "found") else None
+    env.answer = answer
+    if answer is None:
+        for fact in ("mapper.free", "mapper.point", "mapper.los"):
+            _drop(ctx, fact)
+    else:
+        ctx.believe("mapper.free", bool(answer.found and answer.free_over))
+        if answer.found and env.percept is not None:
+            ctx.believe("mapper.point", _point((answer.x, answer.z)))
+            ctx.believe("mapper.los", env.laws.los(env.percept, (answer.x, answer.z))[0])
+        else:
+            _drop(ctx, "mapper.point")
+            _drop(ctx, "mapper.los")
+    return True
+
+
+# --------------------------------------------------------------------------------------- acting
+
+def _laws(ctx, env: PilotEnvironment):
+    """The laws of this sample: the scenario's, or with z0 × WIDE_MARGIN_FACTOR while pilot.aop
+    believes `B(terrain.margin, wide)`."""
+    if ctx.belief("terrain.margin") != "wide":
         return env.laws
     if env.wide_laws is None:
         laws = env.laws
         wide = dataclasses.replace(laws.params, z0=laws.params.z0 * WIDE_MARGIN_FACTOR)
-        env.wide_laws = TerrainFollowingPilot(wide, laws.layout, law=laws.law, platform=laws.platform,
-                                              speed=laws.speed)
+        env.wide_laws = type(laws)(wide, laws.layout, law=laws.law, platform=laws.platform, speed=laws.speed)
     return env.wide_laws
 
 
-def _probe_origin(env: PilotEnvironment) -> tuple[float, float]:
-    """Where a probe of an unavailable mapper looks when the sample needs no window: ahead along
-    the forward beam if it sees something, else just below the vehicle."""
-    if env.forward is not None:
-        return env.forward
-    return (env.percept.x, env.percept.z + env.laws.params.z0)
+def _tf(ctx, env: PilotEnvironment) -> float:
+    """The terrain-following command (the scenario's law, eq. 3)."""
+    return _laws(ctx, env).terrain_following(env.percept)[0]
 
 
-def _track_mapper(ctx, env: PilotEnvironment, answer: Any) -> None:
-    """Update the belief `mapper` (available / unavailable) from this sample's consultation.
-
-    Available: a query unanswered in time (no fresh answer) counts a miss, an answer resets the
-    count; MAPPER_TIMEOUTS_UNAVAILABLE misses in a row make it unavailable. Unavailable: any answer
-    from the mapper believed since it became so (a probe's, however late) makes it available.
-    """
-    if env.mapper_available:
-        if math.isnan(env.query_time):
-            return                                      # not consulted this sample
-        env.mapper_misses = 0 if answer is not None else env.mapper_misses + 1
-        if env.mapper_misses < MAPPER_TIMEOUTS_UNAVAILABLE:
-            return
-        env.mapper_available, env.unavailable_since = False, ctx.now
-    else:
-        record = ctx.mind.beliefs.records.get("highest.obstacle")
-        if record is None or record.source != "mapper" or record.time <= env.unavailable_since:
-            return
-        env.mapper_available, env.mapper_misses = True, 0
-        env.degraded.append((env.unavailable_since, ctx.now))
-    value = "available" if env.mapper_available else "unavailable"
-    ctx.believe("mapper", value)
+def _ref(ctx, fact: str):
+    value = ctx.belief(fact)
+    return (value[1], value[2]) if type(value) is tuple and len(value) == 3 else None
 
 
-def _steeper(laws: TerrainFollowingPilot, percept: Percept, reference, forward):
-    """The reference, replaced by the forward obstacle when its LOS is steeper (§4.3, q3)."""
-    if reference is None or laws.los(percept, forward)[0] > laws.los(percept, reference)[0]:
-        return forward
-    return reference
+def _toward(ctx, env: PilotEnvironment, tf: float):
+    """max(TF, LOS to the LOS point or the reference − z0) and the LOS target (TF alone without one)."""
+    point = _ref(ctx, "los.point") or _ref(ctx, "reference")
+    if point is None:
+        return tf, None
+    los, target = env.laws.los(env.percept, point)
+    return max(tf, los), target
+
+
+def _mapper_free(ctx) -> bool:
+    return ctx.belief("mapper.free") is True
 
 
 def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
-    """Send the command for `angle` (θref, or the carriage's speed) and the steerable beam's angle."""
+    """Record the maneuver being carried out, send the command for `angle` (θref, or the carriage's
+    speed) and the steerable beam's angle."""
     laws = env.laws
+    previous = env.state
+    state = STATE_OF[maneuver]
+    symbol = ctx.belief("input", 0)
+    safe = [m for m in MANEUVERS if ctx.belief(m) == "safe"]
+    _set(ctx, "current.maneuver", maneuver)
+    _track_mapper(ctx, env)
+    env.samples_log.append({"t": ctx.now, "percept": env.percept, "answer": env.answer, "state": state,
+                            "symbol": int(symbol), "safe": safe})
+    if state != previous:
+        env.state = state
+        env.states.append((ctx.now, state))
+        ctx.emit("state", state=state, symbol=symbol, previous=previous)
     if laws.platform == "vehicle":      # a ramp the autopilot can follow (guidance.limit_pitch_step)
         angle = limit_pitch_step(env.last_pitch_command, angle, laws.params.max_pitch_step)
         env.last_pitch_command = angle
     value = angle if laws.platform == "vehicle" else laws.speed_for(angle)
-    beam = _beam_command(env) if env.steerable else math.nan
-    ctx.emit("pilot", maneuver=maneuver, state=env.state, symbol=env.symbol, command=round(value, 6),
+    beam = _beam_command(ctx, env) if env.steerable else math.nan
+    ctx.emit("pilot", maneuver=maneuver, state=state, symbol=symbol, safe=safe, command=round(value, 6),
              target=None if target is None else [round(v, 6) for v in target],
-             mapper_free=env.mapper_free)
+             mapper_free=ctx.belief("mapper.free"))
     yield env.command_channel.write(env.make_command(value, beam))
     return True
 
 
-def _beam_command(env: PilotEnvironment) -> float:
+def _track_mapper(ctx, env: PilotEnvironment) -> None:
+    """Log the spans the mind believes the mapper unavailable (for degraded_s)."""
+    available = ctx.belief("mapper") != "unavailable"
+    if available == env.mapper_available:
+        return
+    env.mapper_available = available
+    if available:
+        env.degraded.append((env.unavailable_since, ctx.now))
+    else:
+        env.unavailable_since = ctx.now
+
+
+def _beam_command(ctx, env: PilotEnvironment) -> float:
     """Test 7: in survey the forward beam looks over the reference obstacle
-    (cooperative.survey_beam_deg); otherwise nominal."""
+    (guidance.survey_beam_deg); otherwise nominal."""
     laws, percept = env.laws, env.percept
     nominal = laws.layout.nominal_deg[laws.layout.forward]
-    if env.state != SURVEY or env.reference is None:
+    reference = _ref(ctx, "reference")
+    if env.state != "q1" or reference is None:
         return nominal
     free = env.answer.free_above_m if env.answer is not None else 0.0
-    return survey_beam_deg(percept, env.reference, laws.params.z0, env.beam_limits_deg, free)
-
-
-def _toward_reference(env: PilotEnvironment) -> tuple[float, Any]:
-    """max(TF, LOS to the reference − z0) and the LOS target (TF alone without a reference)."""
-    point = env.los_point or env.reference
-    if point is None:
-        return env.tf, None
-    los, target = env.laws.los(env.percept, point)
-    return max(env.tf, los), target
+    return survey_beam_deg(percept, reference, laws.params.z0, env.beam_limits_deg, free)
 
 
 @actions.primitive("follow.terrain", instructions=1500)
@@ -322,14 +297,15 @@ def follow_terrain(ctx):
     env: PilotEnvironment = ctx.env
     if env.percept is None:
         return False
-    return (yield from _send(ctx, env, env.tf, "follow.terrain"))
+    return (yield from _send(ctx, env, _tf(ctx, env), "follow.terrain"))
 
 
 @actions.primitive("investigate.terrain", instructions=1500)
 def investigate_terrain(ctx):
     """q1 survey: follow the terrain if the mapper reports free space, else max(TF, LOS)."""
     env: PilotEnvironment = ctx.env
-    angle, target = (env.tf, None) if env.mapper_free else _toward_reference(env)
+    tf = _tf(ctx, env)
+    angle, target = (tf, None) if _mapper_free(ctx) else _toward(ctx, env, tf)
     return (yield from _send(ctx, env, angle, "investigate.terrain", target))
 
 
@@ -337,18 +313,20 @@ def investigate_terrain(ctx):
 def careful_terrain_following(ctx):
     """q2 attention: the survey's course of action with what the map already knows."""
     env: PilotEnvironment = ctx.env
-    angle, target = (env.tf, None) if env.mapper_free else _toward_reference(env)
+    tf = _tf(ctx, env)
+    angle, target = (tf, None) if _mapper_free(ctx) else _toward(ctx, env, tf)
     return (yield from _send(ctx, env, angle, "careful.terrain.following", target))
 
 
 @actions.primitive("collision.avoidance.near.terrain", instructions=1500)
 def collision_avoidance_near_terrain(ctx):
-    """q3: turn up by max(LOS to the reference point, TF); pure LOS on entering from q0 (input 5)."""
+    """q3: max(LOS to the reference point, TF); pure LOS when pilot.aop believes `pure.los`."""
     env: PilotEnvironment = ctx.env
-    if env.pure_los and env.reference is not None:
-        angle, target = env.laws.los(env.percept, env.reference)
+    reference = _ref(ctx, "reference")
+    if ctx.belief("pure.los") is True and reference is not None:
+        angle, target = env.laws.los(env.percept, reference)
     else:
-        angle, target = _toward_reference(env)
+        angle, target = _toward(ctx, env, _tf(ctx, env))
     return (yield from _send(ctx, env, angle, "collision.avoidance.near.terrain", target))
 
 
@@ -356,7 +334,8 @@ def collision_avoidance_near_terrain(ctx):
 def cruise_at_constant_depth(ctx):
     """Hold the present depth: a level pitch command (zero transversal speed for the carriage)."""
     env: PilotEnvironment = ctx.env
-    return (yield from _send(ctx, env, env.laws.params.trim_pitch, "cruise.at.constant.depth"))
+    level = env.laws.params.trim_pitch if env.laws.platform == "vehicle" else 0.0
+    return (yield from _send(ctx, env, level, "cruise.at.constant.depth"))
 
 
 @actions.primitive("emerge", instructions=500)

@@ -328,6 +328,22 @@ class CapabilityRule:
 
 
 @dataclass(frozen=True, slots=True)
+class DerivedRule:
+    """`forall v...: condition -> B(fact, value)`: a belief rule (a derived belief).
+
+    The agent believes `fact` with `value` (its variables bound by the condition) whenever
+    `condition` holds; the rules for one fact are tried in written order and the first that holds
+    gives the value; when none holds the fact is not believed. Re-evaluated whenever a belief it
+    reads changes (docs/language.md, "Derived beliefs").
+    """
+
+    variables: tuple[str, ...]
+    condition: Condition
+    belief: Belief
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
 class MessageCondition:
     """A pattern over one received message: kind, sender and content (and, for INFORM, value).
 
@@ -407,6 +423,7 @@ class Agent:
     macros: tuple[Macro, ...]
     span: Span = _span()
     name_span: Span = _span()
+    derived: tuple[DerivedRule, ...] = ()
 
     def action(self, name: str) -> ActionDecl | None:
         """The primitive action declared with this name, if any."""

@@ -236,6 +236,8 @@ class _AgentChecker:
         self._duplicates(a.capabilities, "capability rule")
         for rule in a.capabilities:
             self._capability(rule)
+        self._duplicates(a.derived, "belief rule")
+        self._derived()
         self._duplicates(a.rules, "commitment rule")
         for rule in a.rules:
             self._commit_rule(rule)
@@ -341,6 +343,61 @@ class _AgentChecker:
                 self.warning(f"quantified variable '{name}' does not appear in CAN(...)", rule.span)
         if rule.condition is not None:
             self._condition(rule.condition, bound | _binders(rule.condition))
+
+    def _derived(self) -> None:
+        """Belief rules: bound variables, one value per fact at a time (rules that give one fact
+        different values need conditions that exclude each other), no derived fact that depends on
+        itself, and no other way of setting a derived fact."""
+        rules = self.agent.derived
+        by_fact: dict = {}
+        for rule in rules:
+            bound = _binders(rule.condition)
+            self._condition(rule.condition, bound)
+            belief = rule.belief
+            self._fact(belief.fact)
+            self._terms(belief)
+            if belief.time is not None or belief.since is not None:
+                self.error("a derived belief is about no particular time: write B(fact, value)",
+                           belief.span)
+            for v in _vars(belief):
+                self._bound(v, bound, "bind it in a belief pattern of the rule's condition")
+            for name in rule.variables:
+                if name not in {v.name for v in _vars(rule)}:
+                    self.warning(f"quantified variable '{name}' does not appear in the rule", rule.span)
+            by_fact.setdefault(derived_key(belief.fact), []).append(rule)
+        for key, group in by_fact.items():
+            for i, first in enumerate(group):
+                for second in group[i + 1:]:
+                    if first.belief.fact != second.belief.fact and not _vars(first.belief.fact) \
+                            and not _vars(second.belief.fact):
+                        continue
+                    if _same_value(first.belief, second.belief) or exclusive(first.condition, second.condition):
+                        continue
+                    self.error(f"two belief rules can derive different values for '{show(second.belief.fact)}' "
+                               "at once: make their conditions exclude each other (a condition and its "
+                               "`not`, x < c and x >= c, or two values of one belief)", second.span,
+                               [self.note("the other rule", first.span)])
+        names = {k for k in by_fact if k is not None}
+        for b in self.agent.beliefs:
+            if derived_key(b.fact) in names:
+                self.error(f"'{show(b.fact)}' is a derived belief (its belief rules give it): it "
+                           "cannot be an initial belief", b.span)
+        for n in _walk(self.agent):
+            if isinstance(n, (ast.Believe, ast.Forget)) and derived_key(n.fact) in names:
+                verb = "BELIEVE" if isinstance(n, ast.Believe) else "FORGET"
+                self.error(f"'{show(n.fact)}' is a derived belief (its belief rules give it): {verb} "
+                           "cannot change it", n.span)
+        # a derived fact whose rules read it, directly or through other derived facts
+        reads = {k: set().union(*(fact_reads(r.condition) for r in group)) & names
+                 for k, group in by_fact.items() if k is not None}
+        reported: set = set()
+        for start in sorted(reads):
+            path = _cycle(reads, start)
+            if path is not None and start not in reported:
+                reported.update(path)
+                self.error(f"derived belief '{start}' depends on itself "
+                           f"({' → '.join(path + [start])}): belief rules are evaluated in order of "
+                           "what they read", by_fact[start][0].span)
 
     def _commit_rule(self, rule: ast.CommitRule) -> None:
         bound: set[str] = set()
@@ -570,6 +627,9 @@ class _AgentChecker:
         macro = self.macros.get(action.name)
         if macro is None or macro.params or action.name in seen:
             return False
+        if any(isinstance(r.action, ast.Call) and r.action.name == action.name
+               for r in self.agent.capabilities):
+            return False            # a capability rule names the macro: it decides, not the body
         return self._always_capable(macro.body, seen | {action.name})
 
     # -- whole-agent properties
@@ -619,6 +679,75 @@ class _AgentChecker:
             if decl.name not in self.used:
                 kind = "action" if isinstance(decl, ast.ActionDecl) else "macro"
                 self.warning(f"{kind} '{decl.name}' is never used", decl.name_span)
+
+
+def derived_key(fact) -> str | None:
+    """The name a derived fact is known by (its functor), or None for a variable fact."""
+    if isinstance(fact, ast.Symbol):
+        return fact.name
+    if isinstance(fact, ast.Compound):
+        return fact.functor
+    return None
+
+
+def fact_reads(cond) -> set:
+    """The belief names a condition reads (`B(f, ...)`, a bare name in arithmetic); "*" for a
+    belief pattern whose fact is a variable."""
+    out: set = set()
+    for n in _walk(cond):
+        if isinstance(n, ast.Belief):
+            key = derived_key(n.fact)
+            out.add("*" if key is None else key)
+        elif isinstance(n, ast.BeliefRef):
+            out.add(n.name)
+    return out
+
+
+def _cycle(reads: dict, start: str) -> list | None:
+    """A path start → ... that comes back to start in the `reads` graph, or None."""
+    stack, seen = [(start, [start])], set()
+    while stack:
+        node, path = stack.pop()
+        for nxt in sorted(reads.get(node, ())):
+            if nxt == start:
+                return path
+            if nxt not in seen:
+                seen.add(nxt)
+                stack.append((nxt, path + [nxt]))
+    return None
+
+
+def _same_value(a: ast.Belief, b: ast.Belief) -> bool:
+    return a.fact == b.fact and a.value == b.value
+
+
+_COMPLEMENT = {"<": ">=", ">=": "<", ">": "<=", "<=": ">", "==": "!=", "!=": "=="}
+
+
+def _conjuncts(cond) -> list:
+    return list(cond.items) if isinstance(cond, ast.And) else [cond]
+
+
+def exclusive(a, b) -> bool:
+    """Whether two conditions can be seen not to hold at once: one has a conjunct whose negation
+    is a conjunct of the other (`c` and `not c`, `x < 3` and `x >= 3`), or they need two different
+    constant values of one belief (`B(state, q1)` and `B(state, q2)`)."""
+    for x in _conjuncts(a):
+        for y in _conjuncts(b):
+            if isinstance(x, ast.Not) and x.item == y or isinstance(y, ast.Not) and y.item == x:
+                return True
+            if isinstance(x, ast.Compare) and isinstance(y, ast.Compare) and x.left == y.left \
+                    and x.right == y.right and _COMPLEMENT[x.op] == y.op:
+                return True
+            if isinstance(x, ast.Belief) and isinstance(y, ast.Belief) and x.fact == y.fact \
+                    and x.time is None and y.time is None and not _vars(x.fact) \
+                    and _constant(x.value) and _constant(y.value) and x.value != y.value:
+                return True
+    return False
+
+
+def _constant(value) -> bool:
+    return isinstance(value, (ast.Symbol, ast.Number, ast.String, ast.Bool))
 
 
 def _parameters_run(macros: dict) -> dict[str, set[int]]:

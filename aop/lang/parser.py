@@ -108,7 +108,8 @@ class AstBuilder(Transformer):
     def agent(self, c):
         n = self._nodes(c)
         name, period, items = n[0], n[1], n[2:]
-        groups: dict[str, list] = {"beliefs": [], "commitments": [], "capabilities": [], "rules": []}
+        groups: dict[str, list] = {"beliefs": [], "commitments": [], "capabilities": [], "rules": [],
+                                   "derived": []}
         actions, macros = [], []
         for item in items:
             if isinstance(item, _Part):
@@ -120,7 +121,7 @@ class AstBuilder(Transformer):
         return ast.Agent(self._name(name), self.number([period]), tuple(groups["beliefs"]),
                          tuple(groups["commitments"]), tuple(groups["capabilities"]),
                          tuple(groups["rules"]), tuple(actions), tuple(macros),
-                         self._span(c), self._token_span(name))
+                         self._span(c), self._token_span(name), tuple(groups["derived"]))
 
     def _section(self, kind: str, c):
         return _Part(kind, self._nodes(c), self._span(c))
@@ -136,6 +137,14 @@ class AstBuilder(Transformer):
 
     def rules_section(self, c):
         return self._section("rules", c)
+
+    def derived_section(self, c):
+        return self._section("derived", c)
+
+    def derived_rule(self, c):
+        n = self._nodes(c)
+        variables = n[0].value if isinstance(n[0], _Part) else ()
+        return ast.DerivedRule(tuple(variables), n[-2], n[-1], self._span(c))
 
     # -- data bases
 
@@ -410,6 +419,11 @@ class AstBuilder(Transformer):
         n = self._nodes(c)
         return ast.Compound(self._name(n[0]), tuple(n[1:]), self._span(c))
 
+    def timeout_fact(self, c):
+        """`timeout(name)`: the fact a now-type send's timeout is believed under (docs/interpreter.md)."""
+        name = next(t for t in c if isinstance(t, Token) and t.type == "NAME")
+        return ast.Compound("timeout", (ast.Symbol(self._name(name), self._token_span(name)),), self._span(c))
+
     def paren_term(self, c):
         return c[1]
 
@@ -668,4 +682,9 @@ def _bind_agent(agent: ast.Agent) -> ast.Agent:
         replace(m, body=bind_names(m.body, frozenset(p.name for p in m.params)))
         if m.params else m
         for m in agent.macros)
-    return replace(agent, capabilities=capabilities, macros=macros)
+    derived = tuple(
+        replace(rule, condition=bind_names(rule.condition, frozenset(rule.variables)),
+                belief=bind_names(rule.belief, frozenset(rule.variables)))
+        if rule.variables else rule
+        for rule in agent.derived)
+    return replace(agent, capabilities=capabilities, macros=macros, derived=derived)

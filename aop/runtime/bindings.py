@@ -33,6 +33,7 @@ from aop.lang import ast
 from aop.lang.diagnostics import Diagnostic, DiagnosticError, diagnostic
 
 from .channels import compute
+from .errors import RuntimeModelError
 
 
 @dataclass(frozen=True)
@@ -192,14 +193,21 @@ class ActionContext:
 
     def belief(self, fact: Any, default: Any = None) -> Any:
         """The value the agent believes for `fact`, or `default`."""
+        self._interp.derive()
         return self._interp.mind.beliefs.value(fact, default)
 
     def believes(self, fact: Any, value: Any = ...) -> bool:
         """Whether the agent believes `fact` (with `value`, when given)."""
+        self._interp.derive()
         return self._interp.mind.believes(fact, value)
 
     def believe(self, fact: Any, value: Any = True, *, at: Any = None, source: str = "self") -> None:
-        """Believe `fact` has `value` now (newest wins); `at` is the belief's own time index."""
+        """Believe `fact` has `value` now (newest wins); `at` is the belief's own time index.
+
+        A derived belief (one the agent's belief rules give) cannot be set from Python."""
+        if (fact[0] if type(fact) is tuple else fact) in self._interp.compiled.derived_keys:
+            raise RuntimeModelError(f"agent {self.agent}: {fact!r} is a derived belief (its belief "
+                                    "rules give it); a primitive action cannot set it")
         self._interp.believe(fact, value, source, at)
 
     def forget(self, fact: Any) -> None:

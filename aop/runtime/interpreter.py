@@ -77,6 +77,16 @@ class _Capability:
 
 
 @dataclass(frozen=True)
+class _Derivation:
+    """The belief rules of one derived name, in written order, and the names their conditions read."""
+
+    key: Any                       # the fact's name (a compound's functor), None: variable facts
+    rules: tuple                   # ((condition fn, fact term fn, value term fn), ...)
+    reads: frozenset               # belief names read ("*": any)
+    reads_time: bool
+
+
+@dataclass(frozen=True)
 class _Macro:
     params: tuple[str, ...]
     body: Plan
@@ -132,6 +142,10 @@ class CompiledAgent:
         self.reads_time = self.capabilities_read_time or any(
             _mentions(r.condition, ast.Now) for r in agent.rules if not r.messages)
         self.commitment_plans: dict[Any, Plan] = {}
+        self.derivations = _derivations(agent.derived)
+        self.derived_keys = frozenset(d.key for d in self.derivations if d.key is not None)
+        self.derived_read_time = any(d.reads_time for d in self.derivations)
+        self.reads_time = self.reads_time or self.derived_read_time
 
     @staticmethod
     def _rule(rule: ast.CommitRule) -> _Rule:
@@ -201,6 +215,14 @@ class Interpreter:
         self._unanswered: list = []        # now/future REQUESTs no single-message rule took (this batch)
         self.mind.capable = self.capable
         self.beliefs.clock = lambda: host.kernel.now
+        # belief rules: what each derivation gave last (key → {fact: value}) and the beliefs'
+        # version they were derived at
+        self._derived: dict = {}
+        self._derived_version = -1
+        self._derived_time = math.nan
+        self._deriving = False
+        if compiled.derivations:
+            self.beliefs.changed = set()
 
     @property
     def rng(self) -> Any:
@@ -263,7 +285,62 @@ class Interpreter:
             self.forget(value[1])
         else:
             self.believe(value[1], value[2], "self", value[3] if len(value) > 3 else None)
+        self.derive()
         return True
+
+    def derive(self) -> None:
+        """Bring the derived beliefs up to date: the belief rules whose conditions read a belief
+        changed since they last ran (all of them once per tick when one reads `now`), in order of
+        what they read, each derived fact set (source "derived") or forgotten only if it changed."""
+        compiled = self.compiled
+        if not compiled.derivations or self._deriving:
+            return
+        beliefs = self.beliefs
+        now = self.host.kernel.now
+        if beliefs.version == self._derived_version and not (
+                compiled.derived_read_time and now != self._derived_time):
+            return
+        self._deriving = True
+        try:
+            changed = beliefs.changed
+            first = self._derived_version < 0
+            timed = compiled.derived_read_time and now != self._derived_time
+            for d in compiled.derivations:
+                if not (first or (timed and d.reads_time) or "*" in d.reads or d.key in changed
+                        or not d.reads.isdisjoint(changed)):
+                    continue
+                self._run_derivation(d)
+            changed.clear()
+            self._derived_version = beliefs.version
+            self._derived_time = now
+        finally:
+            self._deriving = False
+
+    def _run_derivation(self, d: "_Derivation") -> None:
+        beliefs = self.beliefs
+        values: dict = {}
+        for cond, fact_fn, value_fn in d.rules:
+            self.instructions += self.costs.rule
+            for env in cond({}, self):
+                try:
+                    fact, value = fact_fn(env, beliefs), value_fn(env, beliefs)
+                except c.Unbound:
+                    continue
+                if fact not in values:
+                    values[fact] = value
+                if d.key is not None:
+                    break
+            if d.key is not None and values:
+                break                                  # the first rule that holds gives the value
+        old = self._derived.get(d.key, {})
+        for fact in old:
+            if fact not in values:
+                self.forget(fact)
+        for fact, value in values.items():
+            record = beliefs.records.get(fact)
+            if record is None or record.source != "derived" or not c.same(record.value, value):
+                self.believe(fact, value, "derived")
+        self._derived[d.key] = values
 
     def _emit(self, kind: str, **fields: Any) -> None:
         if self._trace is not None:
@@ -304,6 +381,7 @@ class Interpreter:
             for msg in unanswered:
                 if not any(m is msg for m in used):
                     self.replies.append((msg, (("refused", msg.content), "no rule")))
+        self.derive()
 
     def _fire_conjunctions(self, messages: list) -> list:
         """The rules whose message condition is a conjunction: each combination of distinct
@@ -382,6 +460,7 @@ class Interpreter:
 
     def fire_rules(self) -> None:
         """Stage 2: every commitment rule without a message condition whose mental condition holds."""
+        self.derive()
         for rule in self.compiled.mental_rules:
             self.instructions += self.costs.rule
             solutions = (({},) if rule.condition is None else rule.condition({}, self))
@@ -550,6 +629,8 @@ class Interpreter:
                     return True
             except TypeError:
                 pass
+        if self._derived_version != self.beliefs.version:
+            self.derive()
         version = self._capability_version()
         if version != self._cap_version:
             self._cap_cache.clear()
@@ -720,6 +801,7 @@ class Interpreter:
         if name in compiled.primitives:
             args = action[1:] if type(action) is tuple else ()
             yield from self.host.call_primitive(name, args)
+            self.derive()
             return True
         macro = compiled.macros.get(name)
         if macro is not None:
@@ -770,7 +852,9 @@ class Interpreter:
              express: bool) -> Generator:
         """A communicative action through the agent's mail box (see RuntimeAgent.send)."""
         self.instructions += self.costs.send
-        return (yield from self.host.send(kind, to, content, mode, timeout, reply, express))
+        ok = yield from self.host.send(kind, to, content, mode, timeout, reply, express)
+        self.derive()                          # a reply or a timeout is believed
+        return ok
 
 
 def _mentions(node: Any, kind: type) -> bool:
@@ -783,6 +867,39 @@ def _mentions(node: Any, kind: type) -> bool:
     if fields is None:
         return False
     return any(_mentions(getattr(node, f), kind) for f in fields if f != "span")
+
+
+def _derivations(rules: tuple) -> tuple:
+    """The belief rules grouped by derived name, ordered so that a name comes after the derived
+    names its rules read (the checker rejects a cycle); rules with a variable fact come last."""
+    from aop.lang.checker import derived_key, fact_reads
+    groups: dict = {}
+    for r in rules:
+        groups.setdefault(derived_key(r.belief.fact), []).append(r)
+    made = {}
+    for key, group in groups.items():
+        compiled = tuple((c.condition(r.condition), c.term(r.belief.fact),
+                          c.term(r.belief.value) if r.belief.value is not None else (lambda env, b: True))
+                         for r in group)
+        reads = frozenset().union(*(fact_reads(r.condition) for r in group))
+        made[key] = _Derivation(key, compiled, reads, any(_mentions(r.condition, ast.Now) for r in group))
+    order: list = []
+    visiting: set = set()
+
+    def visit(key: Any) -> None:
+        if key in visiting or any(d.key == key for d in order):
+            return
+        visiting.add(key)
+        for dep in sorted(k for k in made[key].reads if k in made and k is not None):
+            visit(dep)
+        visiting.discard(key)
+        order.append(made[key])
+
+    for key in sorted(k for k in made if k is not None):
+        visit(key)
+    if None in made:
+        order.append(made[None])
+    return tuple(order)
 
 
 def _fact_value(content: Any) -> tuple[Any, Any]:

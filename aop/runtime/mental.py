@@ -62,7 +62,7 @@ class Beliefs:
     `version` grows by one at every change, so callers can cache results derived from beliefs.
     """
 
-    __slots__ = ("records", "histories", "history_length", "version", "clock")
+    __slots__ = ("records", "histories", "history_length", "version", "clock", "changed")
 
     def __init__(self, history_length: int = 16):
         self.records: dict[Any, BeliefRecord] = {}
@@ -70,6 +70,9 @@ class Beliefs:
         self.history_length = history_length
         self.version = 0
         self.clock: Any = None      # zero-argument function giving the virtual time (`now` in terms)
+        # the names (a compound fact's functor) changed since the belief rules last ran, or None
+        # when the agent has no belief rules (nothing to record)
+        self.changed: set | None = None
 
     def set(self, fact: Any, value: Any, time: float, source: str, at: Any = None) -> BeliefRecord:
         """Believe `fact` has `value` (newest wins); returns the new record."""
@@ -83,6 +86,8 @@ class Beliefs:
             if old is not None:
                 history.append(old)
         self.version += 1
+        if self.changed is not None:
+            self.changed.add(fact[0] if type(fact) is tuple else fact)
         return record
 
     def forget(self, fact: Any) -> bool:
@@ -90,6 +95,8 @@ class Beliefs:
         if self.records.pop(fact, None) is None:
             return False
         self.version += 1
+        if self.changed is not None:
+            self.changed.add(fact[0] if type(fact) is tuple else fact)
         return True
 
     def get(self, fact: Any) -> BeliefRecord | None:

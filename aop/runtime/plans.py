@@ -174,6 +174,7 @@ class IfPlan(Plan):
 
     def run(self, env: dict, it: Any) -> Generator:
         it.instructions += it.costs.rule
+        it.derive()                            # the condition sees the derived beliefs up to date
         solution = c.holds(self.condition, env, it)
         if solution is None:
             return True
