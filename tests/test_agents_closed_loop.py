@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from aop.agents.automaton import FIG7, TERRAIN_FOLLOWING
-from aop.agents.pilot import MANEUVERS
+from aop.agents.pilot import STATE_OF
 from aop.plants.grid import OCCUPIED
 from aop.scenario import load
 from aop.scenario.runner import run_scenario
@@ -35,7 +35,7 @@ def test_the_maneuver_run_is_the_one_of_the_believed_state(survey_run):
     samples = kinds(survey_run, "pilot")
     assert len(samples) == pytest.approx(80 / 0.4, abs=2)
     for e in samples:
-        assert e["maneuver"] == MANEUVERS[e["state"]]
+        assert STATE_OF[e["maneuver"]] == e["state"]
 
 
 def test_state_log_matches_the_trace_and_the_summary(survey_run):
