@@ -39,4 +39,8 @@ def test_the_pass_is_pending_with_its_due_time_then_done_at_it(tmp_path, capsys)
                        ("issue.boarding.pass", "carol", "f200"): 10 * 3600.0}
     done = [e for e in events if e["kind"] == "done" and e.get("agent") == "airline"
             and e["action"][0] == "issue.boarding.pass"]
-    assert [(e["t"], e["action"][1]) for e in done] == [(9 * 3600.0, "alice")]
+    # done at the due tick: after the tick's start by its CPU time (all five agents share t0),
+    # never a tick (1 min) later
+    assert [e["action"][1] for e in done] == ["alice"]
+    assert done[0]["due"] == 9 * 3600.0
+    assert 9 * 3600.0 <= done[0]["t"] < 9 * 3600.0 + 30.0, done[0]["t"]

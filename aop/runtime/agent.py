@@ -218,14 +218,20 @@ class RuntimeAgent:
                 # A timed commitment wakes it at the first tick at or after its due time.
                 self._sleeping = True
                 self._asleep_from = k
+                timer = -1                 # the tick the due-time timer wakes it for
                 if interp.next_due == float("inf"):
                     yield self._doorbell.read()
                 else:
-                    wake = start + max(k, math.ceil((interp.next_due - start) / period - 1e-9)) * period
-                    yield alt(self._doorbell.guard(), Timeout(wake))
+                    timer = max(k, math.ceil((interp.next_due - start) / period - 1e-9))
+                    fired, _ = yield alt(self._doorbell.guard(), Timeout(start + timer * period))
                     self._sleeping = False
+                    if fired == 0:
+                        timer = -1
                 self._asleep_from = None
-                woke = max(k, int((kernel.now - start) / period + 1 - 1e-9))
+                # Woken by the timer, it runs the tick it set the timer for: on a shared CPU the
+                # process resumes a little after the tick's start, which is not a tick boundary
+                # passed (rounding `now` up would run the due commitment one tick late).
+                woke = timer if timer >= 0 else max(k, int((kernel.now - start) / period + 1 - 1e-9))
                 self._ticks += woke - k
                 k = woke
 
