@@ -1,0 +1,83 @@
+"""The pilot's decisions are in pilot.aop: no Python sets a maneuver-safety belief, no Python outside
+the reference pilot and the automaton's tests steps the Fig. 7 table, pilot.py imports no decision
+code, the derived beliefs cannot be set from Python, and the new maneuvers are reachable."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from aop.agents.pilot import MANEUVERS
+from aop.lang import load_programs
+from aop.runtime.errors import RuntimeModelError
+from aop.scenario import load
+from aop.scenario.runner import run_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+AGENTS = sorted((ROOT / "agents").glob("*.py"))
+
+
+def test_no_python_sets_a_maneuver_safety_belief():
+    names = "|".join(re.escape(m) for m in MANEUVERS)
+    setter = re.compile(rf"believe\(\s*(\"(?:{names})\"|maneuver|safe|m\b)")
+    for path in AGENTS:
+        text = path.read_text(encoding="utf-8")
+        assert not setter.search(text), f"{path.name} believes a maneuver's safety"
+        assert not re.search(r"believe\([^)]*[\"'](un)?safe[\"']", text), f"{path.name} believes a value safe"
+
+
+def test_fig7_step_only_in_the_reference_pilot():
+    for path in AGENTS:
+        if path.name in ("cooperative.py", "automaton.py", "reference_loop.py"):
+            continue
+        assert "FIG7" not in path.read_text(encoding="utf-8"), path.name
+    pilot = (ROOT / "agents" / "pilot.py").read_text(encoding="utf-8")
+    assert not re.search(r"from \.(automaton|cooperative) import|import aop\.agents\.(automaton|cooperative)", pilot)
+
+
+def test_the_safety_beliefs_are_derived_in_pilot_aop():
+    agent = next(a for p in load_programs([ROOT / "agents" / "pilot.aop"]) for a in p.agents)
+    derived = {r.belief.fact.name for r in agent.derived if hasattr(r.belief.fact, "name")}
+    assert set(MANEUVERS) <= derived
+    assert "input" in derived and "threat" in derived
+
+
+def test_a_primitive_cannot_set_a_derived_belief():
+    from aop.runtime.bindings import ActionContext
+    scenario = load("tank-test4").with_overrides({"duration_s": 1.0})
+    result = run_scenario(scenario)
+    interp = result.built.system.agents["pilot"].interp if hasattr(result.built.system, "agents") else None
+    if interp is None:
+        pytest.skip("no handle on the pilot's interpreter")
+    ctx = ActionContext.__new__(ActionContext)
+    ctx._interp = interp
+    ctx.agent = "pilot"
+    with pytest.raises(RuntimeModelError, match="derived belief"):
+        ctx.believe("follow.terrain", "safe")
+
+
+def _maneuvers(result):
+    return [e["maneuver"] for e in result.trace.events if e["kind"] == "pilot"]
+
+
+def test_a_stuck_beam_makes_the_pilot_emerge():
+    scenario = load("sim-steep-cooperative").with_overrides({"duration_s": 12.0})
+    result = run_scenario(scenario, keep_trace=True, faults=["sonar:30:stuck@5"])
+    events = [e for e in result.trace.events if e["kind"] == "pilot"]
+    before = {e["maneuver"] for e in events if e["t"] < 5.0}
+    after = [e for e in events if e["t"] > 5.0 + 1.2 + 0.8]
+    assert "emerge" not in before
+    assert after and {e["maneuver"] for e in after} == {"emerge"}
+    assert all("emerge" in e["safe"] for e in after)
+
+
+def test_no_bottom_within_range_makes_the_pilot_cruise_at_constant_depth():
+    scenario = load("sim-steep-cooperative").with_overrides({"duration_s": 8.0})
+    faults = [f"sonar:{b}:dropout:1" for b in (0, 30, 60)]
+    result = run_scenario(scenario, keep_trace=True, faults=faults)
+    maneuvers = _maneuvers(result)
+    assert maneuvers and set(maneuvers) == {"cruise.at.constant.depth"}
+    commands = {e["command"] for e in result.trace.events if e["kind"] == "pilot"}
+    assert len(commands) == 1                                  # a level, constant command
