@@ -106,6 +106,6 @@ def test_sonar_informs_pilot_and_mapper_of_the_range_data():
 
 def test_pilot_consults_the_mapper_with_a_bounded_wait():
     body = load("pilot").macro("consult.mapper").body
-    request = body.steps[-1]
+    request = next(s for s in body.steps if isinstance(s, ast.Send))
     assert (request.kind, request.mode, request.timeout.value) == ("REQUEST", "now", 0.2)
     assert request.content == call("check.reference.coordinates")

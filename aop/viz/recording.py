@@ -315,6 +315,8 @@ class RunRecorder:
         if agent is None or env is None:
             return None
         origin = agent.mind.belief("reference.coordinates")
+        if isinstance(origin, tuple) and origin and isinstance(origin[0], str):
+            origin = origin[1:]                  # the pilot's window(x, z, margin)
         if not isinstance(origin, (tuple, list)) or len(origin) < 2 or not all(
                 isinstance(v, (int, float)) and math.isfinite(v) for v in origin[:2]):
             return None
