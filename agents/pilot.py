@@ -8,7 +8,8 @@ the mapper, the degraded mode without it, emerging and cruising. These functions
   whether it looks forward, the forward obstacle's point and the line of sight (LOS) to it, the
   distance to the reference point the mind holds, whether it has been passed and the LOS to it,
   whether the bed is within range, how long a beam has repeated the very same echo, how long the
-  downward beam has been silent, the ping's time and the vehicle's position; `read.answer` turns
+  downward beam has been silent, the ping's time and the vehicle's position (`ping`,
+  `sample(t, x, z)`); `read.answer` turns
   the mapper's answer into `mapper.free`, `mapper.point` and the LOS to it;
 - *act*: each maneuver computes its command with the guidance laws (agents/guidance.py, through
   the scenario's laws object) and sends it to the plant, and records what it is doing as
@@ -137,22 +138,25 @@ def perceive(ctx) -> bool:
     fan = laws.fan(percept)
     looking = laws.forward_looking(percept)
     forward = laws.forward_point(percept) if looking else None
-    ctx.believe("ping.time", float(data.time))
-    ctx.believe("position", _point((percept.x, percept.z)))
+    ctx.believe("ping", ("sample", float(data.time), float(percept.x), float(percept.z)))
     _set(ctx, "forward.looking", bool(looking))
-    ctx.believe("forward.range", float(fan.forward))
+    # the forward beam's range, obstacle and LOS only while it sees one (nothing reads them else)
     if forward is not None:
+        ctx.believe("forward.range", float(fan.forward))
         ctx.believe("forward.obstacle", _point(forward))
         ctx.believe("forward.los", laws.los(percept, forward)[0])
     else:
-        _drop(ctx, "forward.obstacle")
-        _drop(ctx, "forward.los")
+        for fact in ("forward.range", "forward.obstacle", "forward.los"):
+            _drop(ctx, fact)
     reference = ctx.belief("reference")
     if type(reference) is tuple and len(reference) == 3:
         rx, rz = reference[1], reference[2]
         ctx.believe("reference.distance", math.hypot(rx - percept.x, rz - percept.z))
         _set(ctx, "reference.passed", bool(percept.x > rx))
-        ctx.believe("reference.los", laws.los(percept, (rx, rz))[0])
+        if forward is not None:        # the LOS is compared with the forward obstacle's only
+            ctx.believe("reference.los", laws.los(percept, (rx, rz))[0])
+        else:
+            _drop(ctx, "reference.los")
     else:
         for fact in ("reference.distance", "reference.passed", "reference.los"):
             _drop(ctx, fact)
@@ -192,7 +196,7 @@ def read_answer(ctx) -> bool:
         for fact in ("mapper.free", "mapper.point", "mapper.los"):
             _drop(ctx, fact)
     else:
-        ctx.believe("mapper.free", bool(answer.found and answer.free_over))
+        _set(ctx, "mapper.free", bool(answer.found and answer.free_over))
         if answer.found and env.percept is not None:
             ctx.believe("mapper.point", _point((answer.x, answer.z)))
             ctx.believe("mapper.los", env.laws.los(env.percept, (answer.x, answer.z))[0])

@@ -192,13 +192,17 @@ class ActionContext:
         return self._interp.rng
 
     def belief(self, fact: Any, default: Any = None) -> Any:
-        """The value the agent believes for `fact`, or `default`."""
-        self._interp.derive()
+        """The value the agent believes for `fact`, or `default` (a derived fact brought up to date first)."""
+        interp = self._interp
+        if interp.compiled.derived_keys and (fact[0] if type(fact) is tuple else fact) in interp.compiled.derived_keys:
+            interp.derive()
         return self._interp.mind.beliefs.value(fact, default)
 
     def believes(self, fact: Any, value: Any = ...) -> bool:
         """Whether the agent believes `fact` (with `value`, when given)."""
-        self._interp.derive()
+        interp = self._interp
+        if interp.compiled.derived_keys and (fact[0] if type(fact) is tuple else fact) in interp.compiled.derived_keys:
+            interp.derive()
         return self._interp.mind.believes(fact, value)
 
     def believe(self, fact: Any, value: Any = True, *, at: Any = None, source: str = "self") -> None:

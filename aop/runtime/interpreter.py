@@ -288,23 +288,23 @@ class Interpreter:
         self.derive()
         return True
 
-    def derive(self) -> None:
+    def derive(self, tick: bool = False) -> None:
         """Bring the derived beliefs up to date: the belief rules whose conditions read a belief
-        changed since they last ran (all of them once per tick when one reads `now`), in order of
-        what they read, each derived fact set (source "derived") or forgotten only if it changed."""
+        changed since they last ran, in order of what they read, each derived fact set (source
+        "derived") or forgotten only if it changed. `tick`: the cycle's own call (after the
+        messages, before the rules), which also re-runs the rules that read `now` once per tick."""
         compiled = self.compiled
         if not compiled.derivations or self._deriving:
             return
         beliefs = self.beliefs
         now = self.host.kernel.now
-        if beliefs.version == self._derived_version and not (
-                compiled.derived_read_time and now != self._derived_time):
+        timed = tick and compiled.derived_read_time and now != self._derived_time
+        if beliefs.version == self._derived_version and not timed:
             return
         self._deriving = True
         try:
             changed = beliefs.changed
             first = self._derived_version < 0
-            timed = compiled.derived_read_time and now != self._derived_time
             for d in compiled.derivations:
                 if not (first or (timed and d.reads_time) or "*" in d.reads or d.key in changed
                         or not d.reads.isdisjoint(changed)):
@@ -312,7 +312,8 @@ class Interpreter:
                 self._run_derivation(d)
             changed.clear()
             self._derived_version = beliefs.version
-            self._derived_time = now
+            if timed or first:
+                self._derived_time = now
         finally:
             self._deriving = False
 
@@ -460,7 +461,7 @@ class Interpreter:
 
     def fire_rules(self) -> None:
         """Stage 2: every commitment rule without a message condition whose mental condition holds."""
-        self.derive()
+        self.derive(tick=True)
         for rule in self.compiled.mental_rules:
             self.instructions += self.costs.rule
             solutions = (({},) if rule.condition is None else rule.condition({}, self))
