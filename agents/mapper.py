@@ -23,6 +23,8 @@ import numpy as np
 from aop.plants.grid import OccupancyGrid
 from aop.runtime.bindings import Actions
 
+from .sonar import believed_data
+
 actions = Actions("mapper")
 
 # The vehicle's home on the grid, as fractions of its side: room ahead and below, where the beams look.
@@ -44,7 +46,7 @@ class MapperEnvironment:
 @actions.primitive("scroll.map", instructions=300)
 def scroll_map(ctx) -> bool:
     """Scroll the grid so the estimated position stays near its home on the grid."""
-    data = ctx.belief("data")
+    data = believed_data(ctx)
     if data is None:
         return False
     grid = ctx.env.grid
@@ -59,7 +61,7 @@ def scroll_map(ctx) -> bool:
 def update_grid(ctx):
     """Mark each beam's sector of the newest ping (eq. 20); charged per beam on the mapper's CPU."""
     env = ctx.env
-    data = ctx.belief("data")
+    data = believed_data(ctx)
     if data is None or data is env._last:
         return False
     env._last = data

@@ -40,6 +40,7 @@ from .automaton import (ATTENTION, CLEAR, COLLISION_AVOIDANCE, FAR_OBSTACLE, FIG
                         PASSED_REFERENCE, SURVEY, TERRAIN_FOLLOWING, Percepts, input_symbol)
 from .cooperative import Percept, TerrainFollowingPilot, survey_beam_deg
 from .guidance import limit_pitch_step
+from .sonar import believed_data
 
 actions = Actions("pilot")
 
@@ -106,7 +107,7 @@ class PilotEnvironment:
 def perceive(ctx) -> bool:
     """Read `data`; compute the terrain-following command; decide whether to ask the mapper."""
     env: PilotEnvironment = ctx.env
-    data = ctx.belief("data")
+    data = believed_data(ctx)
     if data is None:
         return False
     laws = env.laws

@@ -8,9 +8,21 @@ estimate). `read.echo.sounders` believes the newest one as `data`, which the com
 
 from __future__ import annotations
 
+from typing import Any
+
 from aop.runtime.bindings import Actions
 
 actions = Actions("sonar")
+
+
+def believed_data(ctx) -> Any | None:
+    """The sonar `data` an agent believes (the newest ping INFORMed to it), or None before the first
+    ping. Before its first ping the operator's `INFORM(pilot, data)` carries the bare fact (an
+    INFORM of a fact not believed sends the value true), so a reader of `data` must not take every
+    believed value for a ping: a lost or late first ping (`drop:plant->sonar:P`,
+    `delay:plant->sonar:S`) would otherwise hand it `True`."""
+    data = ctx.belief("data")
+    return data if hasattr(data, "ranges") else None
 
 
 @actions.primitive("read.echo.sounders", instructions=400)
