@@ -289,6 +289,7 @@ class World:
         self._record()
         self.collided = False
         self.ping_filter = None     # (time, ranges, echo, max ranges) -> (ranges, echo): beam faults
+        self.watchdog = None        # plants.watchdog.CommandWatchdog: the safe command when the pilot goes silent
         self._budget = 0.0          # path length that may be flown before the next collision check
         self._check_collision(0.0)
 
@@ -315,6 +316,10 @@ class World:
     def _step(self) -> None:
         dt = self.period
         x_before, z_before = self.position
+        if self.watchdog is not None:
+            safe = self.watchdog.override(self.time, z_before)
+            if safe is not None:
+                self.command_value = safe
         if self.vehicle is not None:
             # The autopilot reads the attitude sensors directly (pitch gauge, rate gyro), as an inner
             # loop does; the filter's estimate serves the guidance. Without navigation: the truth.
@@ -413,7 +418,10 @@ class World:
 
     def command(self, cmd: PlantCommand) -> None:
         """Hold the pilot's command: θref (vehicle) or transversal speed (carriage) from the next
-        sample on; a steerable beam's target angle at once (the motor turns at its rate limit)."""
+        sample on; a steerable beam's target angle at once (the motor turns at its rate limit).
+        Refused once the watchdog has fired (it commands the plant from then on)."""
+        if self.watchdog is not None and not self.watchdog.feed(self.time):
+            return
         if math.isfinite(cmd.value):
             self.command_value = float(cmd.value)
         if self.motor is not None and math.isfinite(cmd.beam_deg):
@@ -670,6 +678,8 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
             world.advance_to(kernel.now)
             world.command(cmd)
 
+    if scenario.plant.watchdog_s > 0 and command_channel is not None:
+        world.watchdog = _make_watchdog(scenario, world, kernel.trace)
     kernel.spawn(world_clock(), "world")
     if command_channel is not None:
         kernel.spawn(actuator_driver(), "plant.actuators", processor=plant_node, priority=HIGH, daemon=True)
@@ -678,6 +688,23 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     built.faults = FaultInjector(built, fault_list, seeds["faults"])
     built.faults.install()
     return built
+
+
+def _make_watchdog(scenario: Scenario, world: World, trace: Any) -> Any:
+    """The plant's command watchdog (plants/watchdog.py) with the scenario's `plant.watchdog_s`:
+    the vehicle climbs from its trim pitch, the carriage retreats at its transversal limit."""
+    from aop.plants.vehicle import trim_condition
+    from aop.plants.watchdog import WALL_STANDOFF_M, CommandWatchdog
+
+    terrain = world.terrain
+    # the sea surface (z = 0), or short of a solid ceiling (the tank's far wall)
+    safe_z = terrain.ceiling + WALL_STANDOFF_M if terrain.ceiling_solid and terrain.ceiling is not None else 0.0
+    emit = trace.emit if trace is not None else None
+    if world.vehicle is not None:
+        return CommandWatchdog("vehicle", scenario.plant.watchdog_s, safe_z=safe_z, emit=emit,
+                               trim_rad=trim_condition(world.vehicle.params).theta)
+    return CommandWatchdog("carriage", scenario.plant.watchdog_s, safe_z=safe_z, emit=emit,
+                           retreat_speed=world.carriage.params.max_transversal_speed)
 
 
 DEFAULT_CPU_BUDGET_PERIODS = 10.0

@@ -36,7 +36,8 @@ from aop.scenario.build import BuiltSystem, build
 from aop.scenario.schema import Scenario
 
 TRACE_KINDS = frozenset({"send", "receive", "belief", "forget", "commit", "refuse", "drop", "done",
-                         "action", "state", "pilot", "sample", "collision", "fault", "deadline_miss"})
+                         "action", "state", "pilot", "sample", "collision", "fault", "deadline_miss",
+                         "watchdog"})
 """The event kinds a run's trace holds (agent level); every other kind is dropped before encoding."""
 
 SUMMARY_KEYS = ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "distance_m",

@@ -89,6 +89,9 @@ class PlantSection:
                               unit="deg", gt=-90, lt=90)
     hull_radius_m: float = option(0.3, doc="Clearance at or below which the plant counts as collided",
                                   unit="m", ge=0)
+    watchdog_s: float = option(2.0, doc="Seconds without a fresh command from the pilot after which the "
+                                        "plant's watchdog takes over and surfaces (0: no watchdog)",
+                               unit="s", ge=0)
     transputer: str | None = option(None, doc="Processor that runs the plant and sensor process "
                                               "(none: outside the network)")
     vehicle: VehicleParams | None = option(None, doc="Vehicle parameters (kind = vehicle only)")
