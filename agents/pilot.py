@@ -23,6 +23,14 @@ agents/automaton.py):
 In the AOP version the maneuver run at a sample is the one the beliefs just updated make safe: the
 automaton's *next* state. Every sample is traced as kind "pilot" (symbol, state, command) and each
 state change as kind "state"; `PilotEnvironment.states` logs (time, state) for `state_time_s`.
+
+Sonar health (docs/faults.md): `check.sonar`, at every tick, believes `B(sonar, stale)` when no new
+ping has come for `stale_s`, or a beam the laws use repeats the very same echo for longer than that
+(a live sounder's noise never does), or the downward beam has had no echo for longer than that (it
+always sees the bed at the reference altitude); `B(sonar, fresh)` otherwise. pilot.aop then makes
+`emerge` capable, the first alternative of `keep.maneuvering`. `emerge` climbs at the steepest allowed
+angle, eased to level at the sea surface (the carriage: 1 m short of the tank's far wall), on a
+depth dead-reckoned from the last ping's estimate when no ping comes.
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ from .automaton import (ATTENTION, CLEAR, COLLISION_AVOIDANCE, FAR_OBSTACLE, FIG
 from .cooperative import Percept, TerrainFollowingPilot, survey_beam_deg
 from .guidance import limit_pitch_step
 from .sonar import believed_data
+from aop.plants.watchdog import WALL_STANDOFF_M
 
 actions = Actions("pilot")
 
@@ -55,6 +64,16 @@ OTHER_MANEUVERS = ("cruise.at.constant.depth", "emerge")
 # beams is lost, so the margin that view bought is taken back in altitude.
 MAPPER_TIMEOUTS_UNAVAILABLE = 3
 WIDE_MARGIN_FACTOR = 1.5
+
+# Sonar health: the data are stale after this long without a new ping (or with a beam frozen):
+# three of the sonar operator's 0.4 s INFORMs, so two lost in a row never trigger it, and a pilot
+# whose sonar died emerges on its own commands (at most 1.6 s after the last ping) before the
+# plant's 2 s command watchdog (plants/watchdog.py) would take over. `[agents.pilot] stale_s`.
+DEFAULT_STALE_S = 1.2
+# emerge levels off over the last metres below the surface, as the plant's watchdog does
+EMERGE_EASE_M = 2.0
+# the vehicle's climb that remains (a fifth of the steepest: 6 deg) when blind and reckoned at the surface
+BLIND_CLIMB_SHARE = 0.2
 
 
 @dataclass
@@ -96,6 +115,16 @@ class PilotEnvironment:
     unavailable_since: float = math.nan
     degraded: list[tuple[float, float]] = field(default_factory=list)   # closed (from, to) spans
     wide_laws: TerrainFollowingPilot | None = None
+    # sonar health (check.sonar) and the emerge maneuver's dead reckoning
+    stale_s: float = DEFAULT_STALE_S
+    sonar_stale: bool = False
+    stale_reason: str = ""
+    stale_log: list[tuple[float, str]] = field(default_factory=list)   # (time, reason or "fresh")
+    last_ping: Any = None
+    last_ping_at: float = math.nan                 # when the newest ping was first believed
+    beam_runs: dict[int, tuple[float, float, bool]] = field(default_factory=dict)  # since, range, echo
+    emerged_at: float = math.nan
+    reckon: tuple[float, float, float] | None = None   # (time, depth, depth rate) while emerging
 
     def degraded_s(self, now: float) -> float:
         """Seconds the pilot has believed the mapper unavailable, up to `now`."""
@@ -366,6 +395,91 @@ def cruise_at_constant_depth(ctx):
 
 @actions.primitive("emerge", instructions=500)
 def emerge(ctx):
-    """Climb away from the terrain at the steepest allowed angle."""
+    """Climb away from the terrain at the steepest allowed angle, levelling off at the surface;
+    with stale sonar data once per tick (no new sample comes to pace it)."""
     env: PilotEnvironment = ctx.env
-    return (yield from _send(ctx, env, env.laws.params.pitch_limit, "emerge"))
+    if env.sonar_stale and env.emerged_at != ctx.now:
+        env.sent_sample = -1
+    env.emerged_at = ctx.now
+    return (yield from _send(ctx, env, _emerge_angle(ctx, env), "emerge"))
+
+
+# ------------------------------------------------------------------------------------ sonar health
+
+@actions.primitive("check.sonar", instructions=300)
+def check_sonar(ctx) -> bool:
+    """Believe `B(sonar, stale)` or `B(sonar, fresh)` from the pings' arrival and the beams' readings.
+
+    Nothing before the first ping: a sonar that never starts leaves the pilot without a command to
+    send, and the plant's watchdog surfaces the vehicle."""
+    env: PilotEnvironment = ctx.env
+    data = believed_data(ctx)
+    if data is None:
+        return True
+    if data is not env.last_ping:
+        env.last_ping, env.last_ping_at = data, ctx.now
+        _track_beams(env, data)
+    reason = _staleness(env, data, ctx.now)
+    if (reason is not None) != env.sonar_stale:
+        env.sonar_stale = reason is not None
+        env.stale_reason = reason or ""
+        env.stale_log.append((ctx.now, reason or "fresh"))
+        if not env.sonar_stale:
+            env.reckon = None
+        ctx.believe("sonar", "stale" if env.sonar_stale else "fresh")
+    return True
+
+
+def _track_beams(env: PilotEnvironment, data: Any) -> None:
+    """For each beam the laws use, since when (ping time) it has read the same: the same range with
+    an echo, or no echo at all."""
+    for i in env.laws.layout.fan_indices:
+        rng, echo = float(data.ranges[i]), bool(data.echo[i])
+        run = env.beam_runs.get(i)
+        same = run is not None and run[2] == echo and (not echo or run[1] == rng)
+        if not same:
+            env.beam_runs[i] = (float(data.time), rng, echo)
+
+
+def _staleness(env: PilotEnvironment, data: Any, now: float) -> str | None:
+    """Why the sonar data are stale, or None: no new ping, a frozen echo, a silent downward beam."""
+    limit = env.stale_s
+    if now - env.last_ping_at > limit:
+        return "no new ping"
+    layout = env.laws.layout
+    for i, (since, _, echo) in sorted(env.beam_runs.items()):
+        if data.time - since <= limit:
+            continue
+        if echo:
+            return f"beam {layout.nominal_deg[i]:g} stuck"
+        if i == layout.down:
+            return f"beam {layout.nominal_deg[i]:g} without echo"
+    return None
+
+
+def _emerge_angle(ctx, env: PilotEnvironment) -> float:
+    """The steepest allowed climb (θref; the carriage's path angle), eased to level over the last
+    EMERGE_EASE_M above the safe line: the sea surface, or for the carriage WALL_STANDOFF_M short of
+    the tank's far wall at z = 0. The depth is the newest ping's estimate, dead-reckoned since at
+    the rate of the last emerge command (or the estimated depth rate)."""
+    laws, data, now = env.laws, env.last_ping, ctx.now
+    if data is None:
+        return laws.params.pitch_limit
+    base_t, base_z, rate = float(data.time), float(data.z), float(data.z_rate)
+    if env.reckon is not None and env.reckon[0] >= base_t:
+        base_t, base_z, rate = env.reckon
+    depth = base_z + rate * (now - base_t)
+    safe_z = 0.0 if laws.platform == "vehicle" else WALL_STANDOFF_M
+    share = min(1.0, max(0.0, (depth - safe_z) / EMERGE_EASE_M))
+    if laws.platform == "vehicle" and now - env.last_ping_at > env.stale_s:
+        # Blind (no ping): the reckoning ignores the angle of attack and overestimates the climb,
+        # so the vehicle cannot know it has arrived; it keeps climbing gently to the surface.
+        share = max(share, BLIND_CLIMB_SHARE)
+    trim = laws.params.trim_pitch if laws.platform == "vehicle" else 0.0
+    angle = trim + (laws.params.pitch_limit - trim) * share
+    if laws.platform == "vehicle":
+        rate = -laws.speed * math.sin(angle)
+    else:
+        rate = laws.speed_for(angle)
+    env.reckon = (now, depth, rate)
+    return angle

@@ -1,0 +1,70 @@
+"""The pilot's sonar health (issue 18 finding 9b): `check.sonar` believes `B(sonar, stale)` when the
+pings stop, a beam freezes or the downward beam loses its echo, and pilot.aop's
+`B(sonar, stale) → CAN(emerge)` makes keep.maneuvering emerge; fresh data resume the guidance."""
+
+from __future__ import annotations
+
+import pytest
+
+from aop.agents.pilot import DEFAULT_STALE_S
+from aop.scenario import load
+from aop.scenario.runner import run_scenario
+
+
+def run(name, duration, faults=(), **overrides):
+    scenario = load(name).with_overrides({"duration_s": duration, **overrides})
+    return run_scenario(scenario, faults=list(faults), keep_trace=True)
+
+
+def sonar_beliefs(result):
+    return [(e["t"], e["value"]) for e in result.trace.events
+            if e["kind"] == "belief" and e.get("agent") == "pilot" and e.get("fact") == "sonar"]
+
+
+def maneuvers_after(result, t):
+    return {e["maneuver"] for e in result.trace.events if e["kind"] == "pilot" and e["t"] > t}
+
+
+@pytest.mark.parametrize("name", ["sim-steep-cooperative", "tank-test4"])
+def test_fresh_data_are_never_stale_not_even_a_second_late(name):
+    for faults in ((), ("delay:sonar->pilot:1",)):
+        result = run(name, 20.0, faults)
+        assert sonar_beliefs(result) == [(0.0, "fresh")], faults
+        assert "emerge" not in maneuvers_after(result, 0.0)
+
+
+def test_a_dead_sonar_operator_makes_the_pilot_emerge_before_the_watchdog_fires():
+    result = run("tank-test4", 20.0, ["kill:sonar@5"])
+    (t_stale, value), = sonar_beliefs(result)[1:]
+    assert value == "stale" and 5.0 + DEFAULT_STALE_S < t_stale <= 5.0 + DEFAULT_STALE_S + 0.8
+    assert result.built.pilot.stale_log[0][1] == "no new ping"
+    assert maneuvers_after(result, t_stale) == {"emerge"}
+    assert not [e for e in result.trace.events if e["kind"] == "watchdog"]   # the pilot kept commanding
+    z, t = result.trajectory["z"], result.trajectory["t"]
+    assert z[-1] < z[t.searchsorted(t_stale)] - 2.0          # backed away from the bed (towards z = 0)
+
+
+@pytest.mark.parametrize("spec, reason, by", [("sonar:0:stuck@5", "beam 0 stuck", 5.0 + DEFAULT_STALE_S + 0.9),
+                                              ("sonar:0:dropout:1", "beam 0 without echo", DEFAULT_STALE_S + 0.9)])
+def test_a_frozen_or_silent_downward_beam_makes_the_vehicle_emerge(spec, reason, by):
+    result = run("sim-steep-cooperative", 12.0, [spec])
+    pilot = result.built.pilot
+    t_stale, why = pilot.stale_log[0]
+    assert why == reason and t_stale <= by
+    assert maneuvers_after(result, t_stale + 0.01) == {"emerge"}
+    assert result.trajectory["z"][-1] < result.trajectory["z"][0] - 1.0       # climbing
+
+
+def test_stale_s_is_read_from_the_scenario():
+    result = run("tank-test4", 12.0, ["kill:sonar@2"], **{"agents.pilot.stale_s": 4.0})
+    pilot = result.built.pilot
+    assert pilot.stale_s == 4.0
+    assert 6.0 < pilot.stale_log[0][0] <= 6.8
+
+
+def test_the_pilot_resumes_when_the_data_come_back():
+    # the downward beam is silent half the time: spells of five lost echoes come and go
+    result = run("sim-steep-cooperative", 60.0, ["sonar:0:dropout:0.5"])
+    values = [v for _, v in sonar_beliefs(result)]
+    assert "stale" in values and values.count("fresh") >= 2          # the initial belief and a recovery
+    assert {"emerge", "follow.terrain"} <= maneuvers_after(result, 0.0)
