@@ -26,11 +26,12 @@ state change as kind "state"; `PilotEnvironment.states` logs (time, state) for `
 
 Sonar health (docs/faults.md): `check.sonar`, at every tick, believes `B(sonar, stale)` when no new
 ping has come for `stale_s`, or a beam the laws use repeats the very same echo for longer than that
-(a live sounder's noise never does), or the downward beam has had no echo for longer than that (it
-always sees the bed at the reference altitude); `B(sonar, fresh)` otherwise. pilot.aop then makes
-`emerge` capable, the first alternative of `keep.maneuvering`. `emerge` climbs at the steepest allowed
-angle, eased to level at the sea surface (the carriage: 1 m short of the tank's far wall), on a
-depth dead-reckoned from the last ping's estimate when no ping comes.
+(a live sounder's noise never does), or the downward beam missed two echoes within that time (it
+always sees the bed at the reference altitude); `B(sonar, fresh)` once none has held for `stale_s`.
+pilot.aop then makes `emerge` capable, the first alternative of `keep.maneuvering`. `emerge` climbs
+at the steepest allowed angle, eased to level at the sea surface (the carriage: 1 m short of the
+tank's far wall), on a depth dead-reckoned from the last ping's estimate when no ping comes. A tick
+with no command (no new ping) repeats the held one, so the plant's watchdog hears a live pilot.
 """
 
 from __future__ import annotations
@@ -65,11 +66,15 @@ OTHER_MANEUVERS = ("cruise.at.constant.depth", "emerge")
 MAPPER_TIMEOUTS_UNAVAILABLE = 3
 WIDE_MARGIN_FACTOR = 1.5
 
-# Sonar health: the data are stale after this long without a new ping (or with a beam frozen):
-# three of the sonar operator's 0.4 s INFORMs, so two lost in a row never trigger it, and a pilot
-# whose sonar died emerges on its own commands (at most 1.6 s after the last ping) before the
-# plant's 2 s command watchdog (plants/watchdog.py) would take over. `[agents.pilot] stale_s`.
-DEFAULT_STALE_S = 1.2
+# Sonar health: the data are stale after this long without a new ping, with a beam frozen, or with
+# the downward beam failing (`[agents.pilot] stale_s`): twelve of the sonar operator's 0.4 s INFORMs,
+# so a sonar losing half its pings (a gap this long once in about 4000 pings) is not taken for a dead
+# one, and an emerge that would only shake the guidance is not started; meanwhile the vehicle flies
+# 5 m (the carriage 1 m) blind, a fifth (a third) of the 25 m (3 m) collision limit distance of §4.3.
+DEFAULT_STALE_S = 5.0
+# The downward beam always sees the bed at the reference altitude (no fault-free run of the fault
+# table, docs/faults.md, misses two echoes within stale_s): this many misses make the data stale.
+DOWN_MISSES_STALE = 2
 # emerge levels off over the last metres below the surface, as the plant's watchdog does
 EMERGE_EASE_M = 2.0
 # the vehicle's climb that remains (a fifth of the steepest: 6 deg) when blind and reckoned at the surface
@@ -124,6 +129,12 @@ class PilotEnvironment:
     last_ping_at: float = math.nan                 # when the newest ping was first believed
     beam_runs: dict[int, tuple[float, float, bool]] = field(default_factory=dict)  # since, range, echo
     emerged_at: float = math.nan
+    stale_until: float = -math.inf                 # stale (emerging) at least until then
+    last_command: Any = None                       # the latest command sent, and how many so far
+    commands: int = 0
+    commands_at_tick: int = 0                      # `commands` at the previous tick's check.sonar
+    heartbeat_due: bool = False
+    down_misses: list[float] = field(default_factory=list)  # ping times of the last stale_s
     reckon: tuple[float, float, float] | None = None   # (time, depth, depth rate) while emerging
 
     def degraded_s(self, now: float) -> float:
@@ -315,8 +326,14 @@ def _steeper(laws: TerrainFollowingPilot, percept: Percept, reference, forward):
 def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
     """Send the command for `angle` (θref, or the carriage's speed) and the steerable beam's angle."""
     if env.sent_sample == env.samples:
-        return True        # the standing commitments re-run the maneuver: one command per sample
+        # the standing commitments re-run the maneuver: one command per sample, but a tick after
+        # one without any repeats the held command, so the plant's watchdog hears a live pilot
+        if env.heartbeat_due and env.last_command is not None:
+            env.heartbeat_due = False
+            yield env.command_channel.write(env.last_command)
+        return True
     env.sent_sample = env.samples
+    env.heartbeat_due = False
     laws = env.laws
     if laws.platform == "vehicle":      # a ramp the autopilot can follow (guidance.limit_pitch_step)
         angle = limit_pitch_step(env.last_pitch_command, angle, laws.params.max_pitch_step)
@@ -326,7 +343,9 @@ def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
     ctx.emit("pilot", maneuver=maneuver, state=env.state, symbol=env.symbol, command=round(value, 6),
              target=None if target is None else [round(v, 6) for v in target],
              mapper_free=env.mapper_free)
-    yield env.command_channel.write(env.make_command(value, beam))
+    env.last_command = env.make_command(value, beam)
+    env.commands += 1
+    yield env.command_channel.write(env.last_command)
     return True
 
 
@@ -413,26 +432,37 @@ def check_sonar(ctx) -> bool:
     Nothing before the first ping: a sonar that never starts leaves the pilot without a command to
     send, and the plant's watchdog surfaces the vehicle."""
     env: PilotEnvironment = ctx.env
+    env.heartbeat_due = env.commands == env.commands_at_tick      # nothing sent during the last tick
+    env.commands_at_tick = env.commands
     data = believed_data(ctx)
-    if data is None:
+    if data is None or env.stale_s <= 0:           # no ping yet, or the check turned off
         return True
     if data is not env.last_ping:
         env.last_ping, env.last_ping_at = data, ctx.now
         _track_beams(env, data)
     reason = _staleness(env, data, ctx.now)
-    if (reason is not None) != env.sonar_stale:
-        env.sonar_stale = reason is not None
+    if reason is not None:
+        env.stale_until = ctx.now + env.stale_s        # fresh again after stale_s without a reason
+    stale = reason is not None or (env.sonar_stale and ctx.now < env.stale_until)
+    if stale != env.sonar_stale:
+        env.sonar_stale = stale
         env.stale_reason = reason or ""
         env.stale_log.append((ctx.now, reason or "fresh"))
-        if not env.sonar_stale:
+        if not stale:
             env.reckon = None
-        ctx.believe("sonar", "stale" if env.sonar_stale else "fresh")
+        ctx.believe("sonar", "stale" if stale else "fresh")
     return True
 
 
 def _track_beams(env: PilotEnvironment, data: Any) -> None:
-    """For each beam the laws use, since when (ping time) it has read the same: the same range with
-    an echo, or no echo at all."""
+    """For each beam the laws use, since when (ping time) it has read the same (the same range with
+    an echo; a beam without echo is not frozen, it sees nothing), and the ping times of the
+    downward beam's missed echoes within stale_s."""
+    down = env.laws.layout.down
+    if not data.echo[down]:
+        env.down_misses.append(float(data.time))
+    while env.down_misses and data.time - env.down_misses[0] > env.stale_s:
+        env.down_misses.pop(0)
     for i in env.laws.layout.fan_indices:
         rng, echo = float(data.ranges[i]), bool(data.echo[i])
         run = env.beam_runs.get(i)
@@ -442,18 +472,16 @@ def _track_beams(env: PilotEnvironment, data: Any) -> None:
 
 
 def _staleness(env: PilotEnvironment, data: Any, now: float) -> str | None:
-    """Why the sonar data are stale, or None: no new ping, a frozen echo, a silent downward beam."""
+    """Why the sonar data are stale, or None: no new ping, a frozen echo, a failing downward beam."""
     limit = env.stale_s
     if now - env.last_ping_at > limit:
         return "no new ping"
     layout = env.laws.layout
     for i, (since, _, echo) in sorted(env.beam_runs.items()):
-        if data.time - since <= limit:
-            continue
-        if echo:
+        if echo and data.time - since > limit:
             return f"beam {layout.nominal_deg[i]:g} stuck"
-        if i == layout.down:
-            return f"beam {layout.nominal_deg[i]:g} without echo"
+    if len(env.down_misses) >= DOWN_MISSES_STALE:
+        return f"beam {layout.nominal_deg[layout.down]:g} missing echoes"
     return None
 
 

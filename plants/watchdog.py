@@ -120,9 +120,3 @@ class CommandWatchdog:
         if self.platform == "vehicle":
             return self.trim_rad + self.climb_rad * share
         return 0.0 - self.retreat_speed * share        # +0.0 (not -0.0) once at safe_z
-
-    def summary(self) -> dict[str, Any]:
-        """The run summary's view: the timeout, whether and when it fired, commands refused after."""
-        fired = self.fired
-        return {"timeout_s": self.timeout_s, "fired": fired is not None,
-                "fired_at_s": None if fired is None else fired.t, "refused": self.refused}

@@ -33,21 +33,22 @@ def test_fresh_data_are_never_stale_not_even_a_second_late(name):
         assert "emerge" not in maneuvers_after(result, 0.0)
 
 
-def test_a_dead_sonar_operator_makes_the_pilot_emerge_before_the_watchdog_fires():
-    result = run("tank-test4", 20.0, ["kill:sonar@5"])
+def test_a_dead_sonar_operator_makes_the_pilot_emerge_and_its_held_command_keeps_the_watchdog_quiet():
+    result = run("tank-test4", 25.0, ["kill:sonar@5"])
     (t_stale, value), = sonar_beliefs(result)[1:]
     assert value == "stale" and 5.0 + DEFAULT_STALE_S < t_stale <= 5.0 + DEFAULT_STALE_S + 0.8
     assert result.built.pilot.stale_log[0][1] == "no new ping"
     assert maneuvers_after(result, t_stale) == {"emerge"}
-    assert not [e for e in result.trace.events if e["kind"] == "watchdog"]   # the pilot kept commanding
+    # between the last ping and the emerge the pilot repeated its held command every tick
+    assert not [e for e in result.trace.events if e["kind"] == "watchdog"]
     z, t = result.trajectory["z"], result.trajectory["t"]
     assert z[-1] < z[t.searchsorted(t_stale)] - 2.0          # backed away from the bed (towards z = 0)
 
 
-@pytest.mark.parametrize("spec, reason, by", [("sonar:0:stuck@5", "beam 0 stuck", 5.0 + DEFAULT_STALE_S + 0.9),
-                                              ("sonar:0:dropout:1", "beam 0 without echo", DEFAULT_STALE_S + 0.9)])
+@pytest.mark.parametrize("spec, reason, by", [("sonar:0:stuck@2", "beam 0 stuck", 2.0 + DEFAULT_STALE_S + 0.9),
+                                              ("sonar:0:dropout:1", "beam 0 missing echoes", 0.9)])
 def test_a_frozen_or_silent_downward_beam_makes_the_vehicle_emerge(spec, reason, by):
-    result = run("sim-steep-cooperative", 12.0, [spec])
+    result = run("sim-steep-cooperative", 14.0, [spec])
     pilot = result.built.pilot
     t_stale, why = pilot.stale_log[0]
     assert why == reason and t_stale <= by
@@ -56,15 +57,20 @@ def test_a_frozen_or_silent_downward_beam_makes_the_vehicle_emerge(spec, reason,
 
 
 def test_stale_s_is_read_from_the_scenario():
-    result = run("tank-test4", 12.0, ["kill:sonar@2"], **{"agents.pilot.stale_s": 4.0})
+    result = run("tank-test4", 8.0, ["kill:sonar@2"], **{"agents.pilot.stale_s": 2.0})
     pilot = result.built.pilot
-    assert pilot.stale_s == 4.0
-    assert 6.0 < pilot.stale_log[0][0] <= 6.8
+    assert pilot.stale_s == 2.0
+    assert 4.0 < pilot.stale_log[0][0] <= 4.8
 
 
 def test_the_pilot_resumes_when_the_data_come_back():
-    # the downward beam is silent half the time: spells of five lost echoes come and go
-    result = run("sim-steep-cooperative", 60.0, ["sonar:0:dropout:0.5"])
+    # the downward beam misses one echo in ten: two within stale_s come and go
+    result = run("sim-steep-cooperative", 60.0, ["sonar:0:dropout:0.1"])
     values = [v for _, v in sonar_beliefs(result)]
     assert "stale" in values and values.count("fresh") >= 2          # the initial belief and a recovery
     assert {"emerge", "follow.terrain"} <= maneuvers_after(result, 0.0)
+
+
+def test_stale_s_zero_turns_the_check_off():
+    result = run("tank-test4", 8.0, ["sonar:0:dropout:1"], **{"agents.pilot.stale_s": 0.0})
+    assert sonar_beliefs(result) == [(0.0, "fresh")] and not result.built.pilot.stale_log

@@ -48,7 +48,8 @@ def test_examples_check_clean():
 
 def test_pilot_commitments_capability_and_rule_are_the_papers():
     pilot = load("pilot")
-    assert pilot.commitments == (obl("pilot", call("keep.maneuvering")),
+    # the paper's two, in order, after the safety layer's sonar check (docs/faults.md)
+    assert pilot.commitments == (obl("pilot", call("check.sonar")), obl("pilot", call("keep.maneuvering")),
                                  obl("mapper", call("maneuver.near.terrain")))
     assert pilot.capabilities[0] == ast.CapabilityRule(
         ("maneuver",), ast.Belief(ast.Var("maneuver", None), ast.Symbol("safe", None), None, None),

@@ -625,7 +625,7 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
             laws, mode == "cooperative", command_channel, PlantCommand,
             steerable=steering is not None and world.steered_index == layout.forward,
             beam_limits_deg=(steering.min_deg, steering.max_deg) if steering is not None else (0.0, 180.0),
-            **({"stale_s": scenario.agents["pilot"].stale_s} if scenario.agents["pilot"].stale_s else {}))
+            **({"stale_s": scenario.agents["pilot"].stale_s} if scenario.agents["pilot"].stale_s is not None else {}))
     if "mapper" in scenario.agents:
         m = scenario.mapper
         grid = OccupancyGrid(m.cells, m.cell_m, mode=m.mode)

@@ -295,9 +295,9 @@ class AgentSpec:
     transputer: str = option(doc="Processor the agent runs on (a name in network.processors)")
     cpu_budget_s: float | None = option(None, doc="Virtual CPU one primitive action may charge before it is "
                                                   "stopped as a runaway (none: 10 tick periods)", unit="s", gt=0)
-    stale_s: float | None = option(None, doc="The pilot: seconds without a new ping, or with a beam frozen, "
-                                             "after which it believes its sonar data stale and emerges "
-                                             "(none: 1.2 s)", unit="s", gt=0)
+    stale_s: float | None = option(None, doc="The pilot: seconds without a new ping, with a beam frozen or "
+                                             "the downward beam failing, after which it believes its sonar "
+                                             "data stale and emerges (none: 5 s; 0: never)", unit="s", ge=0)
 
 
 @dataclass(frozen=True, kw_only=True)

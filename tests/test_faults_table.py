@@ -1,0 +1,74 @@
+"""The fault table of docs/faults.md is what scripts/make_fault_table.py measures: a fast check of a
+few cells (full-length runs of the cheapest scenarios) and the layout, and a slow full regeneration."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "make_fault_table.py"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("make_fault_table", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module          # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+table = _script()
+
+
+def committed_cells(which: int = 0) -> dict[tuple[str, str], str]:
+    """The cells of the committed table `which` (0: with the safety layer, 1: without it)."""
+    lines = table.committed_table().splitlines()
+    starts = [i for i, line in enumerate(lines) if line.startswith("| scenario |")]
+    lines = lines[starts[which]:]
+    labels = [c.strip() for c in lines[0].strip("|").split("|")][1:]
+    cells = {}
+    for line in lines[2:]:
+        if not line.startswith("| "):
+            break
+        scenario, *values = [c.strip() for c in line.strip("|").split("|")]
+        cells.update({(scenario, label): value for label, value in zip(labels, values)})
+    return cells
+
+
+# The faults of issue 18 the vehicle must survive (findings 8 and 9); "pings lost" (half of all
+# pings, the whole run) is measured too but tests the guidance laws, not the safety layer.
+MUST_SURVIVE = ("late first ping", "pilot killed", "sonar op. killed", "sonar→pilot lost", "beam 0 stuck",
+                "beam 0 dropout", "combined")
+
+
+def test_the_committed_tables_have_every_scenario_and_fault():
+    cells = committed_cells()
+    assert {s for s, _ in cells} == set(table.SCENARIOS)
+    assert {f for _, f in cells} == {label for label, _ in table.FAULTS}
+    unguarded = committed_cells(1)
+    assert {s for s, _ in unguarded} == set(table.UNGUARDED_SCENARIOS)
+
+
+def test_every_fault_of_the_issue_is_survived_and_was_not_without_the_safety_layer():
+    cells = committed_cells()
+    assert not [key for key, value in cells.items() if key[1] in MUST_SURVIVE and "collided" in value]
+    unguarded = committed_cells(1)
+    for scenario in table.UNGUARDED_SCENARIOS:       # issue 18: collisions at 73-91 s
+        assert "collided" in unguarded[(scenario, "pilot killed")]
+
+
+@pytest.mark.parametrize("scenario, label, guarded", [("tank-test4", "pilot killed", True),
+                                                      ("tank-test6", "combined", True),
+                                                      ("tank-test4", "pilot killed", False)])
+def test_a_few_cells_match_a_fresh_run(scenario, label, guarded):
+    column = [name for name, _ in table.FAULTS].index(label)
+    fresh = table.measure(scenario, table.FAULTS[column][1], guarded).render()
+    assert fresh == committed_cells(0 if guarded else 1)[(scenario, label)]
+
+
+@pytest.mark.slow
+def test_the_committed_table_is_not_stale():
+    assert table.main(["--check"]) == 0
