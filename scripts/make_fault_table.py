@@ -7,7 +7,8 @@
 Every cell is a fresh full-length run of a bundled scenario (its own duration and seed) through the
 library (`run_scenario`) with the fault injected: the same seed gives the same run, so the table is
 the same on every machine and with any number of workers. It lies between the two marker lines in
-docs/faults.md; nothing else there is touched. It takes about two minutes on two idle cores (some 3 CPU-minutes: 140 runs).
+docs/faults.md; nothing else there is touched. It takes about two minutes on two idle cores
+(some 3 CPU-minutes: 140 runs).
 """
 
 from __future__ import annotations
@@ -60,7 +61,8 @@ class Cell:
 
     def render(self) -> str:
         marks = ("W" if self.watchdog else "") + ("E" if self.emerged else "")
-        text = f"**collided {self.collision_time_s:.1f} s**" if self.collided else f"{self.min_clearance_m:.2f}"
+        text = (f"**collided {self.collision_time_s:.1f} s**" if self.collided
+                else f"{self.min_clearance_m:.2f}")
         return f"{text} {marks}".strip()
 
 
@@ -113,8 +115,9 @@ def render(cells: dict[tuple[str, int, bool], Cell]) -> str:
     faulty = [cell for (s, c, guarded), cell in cells.items() if c > 0 and guarded]
     survived = sum(not cell.collided for cell in faulty)
     lines.append("")
+    clean = sum(not cells[(s, 0, True)].collided for s in SCENARIOS)
     lines.append(f"{survived} of {len(faulty)} faulty runs survived without collision "
-                 f"({sum(not cells[(s, 0, True)].collided for s in SCENARIOS)} of {len(SCENARIOS)} fault-free).")
+                 f"({clean} of {len(SCENARIOS)} fault-free).")
     lines.append("")
     lines.append("Without the safety layer (`plant.watchdog_s = 0`, `agents.pilot.stale_s = 0`):")
     lines.append("")

@@ -45,8 +45,9 @@ def test_a_dead_sonar_operator_makes_the_pilot_emerge_and_its_held_command_keeps
     assert z[-1] < z[t.searchsorted(t_stale)] - 2.0          # backed away from the bed (towards z = 0)
 
 
-@pytest.mark.parametrize("spec, reason, by", [("sonar:0:stuck@2", "beam 0 stuck", 2.0 + DEFAULT_STALE_S + 0.9),
-                                              ("sonar:0:dropout:1", "beam 0 missing echoes", 0.9)])
+@pytest.mark.parametrize("spec, reason, by", [
+    ("sonar:0:stuck@2", "beam 0 stuck", 2.0 + DEFAULT_STALE_S + 0.9),
+    ("sonar:0:dropout:1", "beam 0 missing echoes", 0.9)])
 def test_a_frozen_or_silent_downward_beam_makes_the_vehicle_emerge(spec, reason, by):
     result = run("sim-steep-cooperative", 14.0, [spec])
     pilot = result.built.pilot
