@@ -7,8 +7,8 @@
 Every cell is a fresh full-length run of a bundled scenario (its own duration and seed) through the
 library (`run_scenario`) with the fault injected: the same seed gives the same run, so the table is
 the same on every machine and with any number of workers. It lies between the two marker lines in
-docs/faults.md; nothing else there is touched. It takes about two minutes on two idle cores
-(some 3 CPU-minutes: 140 runs).
+docs/faults.md; nothing else there is touched. It takes about two and a half minutes on two
+idle cores (some 4 CPU-minutes: 163 runs).
 """
 
 from __future__ import annotations
@@ -35,6 +35,8 @@ FAULTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("sonar→pilot lost", ("drop:sonar->pilot:1",)),
     ("beam 0 stuck", ("sonar:0:stuck@30",)),
     ("beam 0 dropout", ("sonar:0:dropout:1",)),
+    ("beam 90 stuck", ("sonar:90:stuck@30",)),
+    ("beam 90 dropout", ("sonar:90:dropout:1",)),
     ("combined", ("kill:mapper@10", "delay:sonar->pilot:1", "sonar:0:dropout:0.5")),
 )
 

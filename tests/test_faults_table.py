@@ -41,7 +41,7 @@ def committed_cells(which: int = 0) -> dict[tuple[str, str], str]:
 # The faults of issue 18 the vehicle must survive (findings 8 and 9); "pings lost" (half of all
 # pings, the whole run) is measured too but tests the guidance laws, not the safety layer.
 MUST_SURVIVE = ("late first ping", "pilot killed", "sonar op. killed", "sonar→pilot lost", "beam 0 stuck",
-                "beam 0 dropout", "combined")
+                "beam 0 dropout", "beam 90 stuck", "combined")
 
 
 def test_the_committed_tables_have_every_scenario_and_fault():
@@ -58,6 +58,12 @@ def test_every_fault_of_the_issue_is_survived_and_was_not_without_the_safety_lay
     unguarded = committed_cells(1)
     for scenario in table.UNGUARDED_SCENARIOS:       # issue 18: collisions at 73-91 s
         assert "collided" in unguarded[(scenario, "pilot killed")]
+
+
+def test_the_documented_limit_holds_a_forward_beam_dropout_is_not_survived():
+    # docs/faults.md says so; when it is fixed, the limitation paragraph must go
+    column = [value for (_, label), value in committed_cells().items() if label == "beam 90 dropout"]
+    assert any("collided" in value for value in column)
 
 
 @pytest.mark.parametrize("scenario, label, guarded", [("tank-test4", "pilot killed", True),
