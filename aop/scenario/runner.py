@@ -37,7 +37,7 @@ from aop.scenario.schema import Scenario
 
 TRACE_KINDS = frozenset({"send", "receive", "belief", "forget", "commit", "refuse", "drop", "done",
                          "action", "state", "pilot", "sample", "collision", "fault", "deadline_miss",
-                         "mailbox_overflow", "tick_work_exceeded", "surface"})
+                         "mailbox_overflow", "tick_work_exceeded", "surface", "watchdog"})
 """The event kinds a run's trace holds (agent level); every other kind is dropped before encoding."""
 
 SUMMARY_KEYS = ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "distance_m",
