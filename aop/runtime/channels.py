@@ -247,9 +247,17 @@ def after(time: float) -> Wait:
     return Wait(time)
 
 
+_DELAYS: dict = {}   # delay commands by duration: a periodic process yields the same one each tick
+
+
 def delay(seconds: float) -> Delay:
-    """Timer: wait `seconds` of virtual time."""
-    return Delay(seconds)
+    """Timer: wait `seconds` of virtual time. (Commands are immutable, so equal durations share one.)"""
+    cmd = _DELAYS.get(seconds)
+    if cmd is None:
+        if len(_DELAYS) >= 1024:
+            _DELAYS.clear()
+        cmd = _DELAYS[seconds] = Delay(seconds)
+    return cmd
 
 
 def compute(seconds: float = 0.0, instructions: float = 0.0, flops: float = 0.0) -> Compute:

@@ -421,6 +421,7 @@ class Kernel:
         """
         ready, heap = self._ready, self._heap
         popleft, append, heappop, heappush = ready.popleft, ready.append, heapq.heappop, heapq.heappush
+        heapreplace = heapq.heapreplace
         seq = self._seq
         self._ktrace = _kernel_trace(self._trace)
         rng, trace = self._rng, self._ktrace
@@ -428,84 +429,46 @@ class Kernel:
         slow_command = self._slow_command
         self._halt = None
         self.started = True
+        # `fired`: heap[0] is an event already taken, whose process is running now. It is popped
+        # lazily: the hot path's next push replaces it (one sift instead of a pop and a push), which
+        # a periodic process does at once; every other path pops it first. Pushes meanwhile have
+        # larger keys (time >= now, a later seq), so it stays at heap[0] until then.
+        fired = False
+        untraced = trace is None     # a traced timer firing is recorded: only _fire_instant does that
         while True:
-            if not ready:
+            if ready:
+                if rng is None or len(ready) == 1:
+                    proc, value = popleft()
+                else:
+                    i = int(rng.integers(len(ready)))
+                    proc, value = ready[i]
+                    del ready[i]
+            else:
+                if fired:
+                    heappop(heap)
+                    fired = False
                 if not heap:
                     break
-                t = heap[0][0]
+                top = heap[0]
+                t = top[0]
                 if until is not None and t > until:
                     self.now = float(until)
                     return RunResult(StopReason.UNTIL, self.now)
                 self.now = t
-                while heap and heap[0][0] == t:
-                    _, _, kind, target, value, token = heappop(heap)
-                    if kind == _TIMER:
-                        if trace is not None:
-                            trace.record(t, "timer", {"proc": target.name})
-                        cpu = target.cpu
-                        if cpu is None:
-                            append((target, value))
-                        elif cpu.running is None:
-                            # the CPU is free: grant it at once (the switch, then resume)
-                            cpu.running = target
-                            cpu.switches += 1
-                            sw = cpu.cost.switch_s
-                            if sw > 0:
-                                cpu.busy_s += sw
-                                heappush(heap, (t + sw, next(seq), _GRANT, target, value, target.token))
-                            else:
-                                append((target, value))
-                        elif target.priority >= cpu.running.priority:
-                            cpu.queues[target.priority].append((target, value))   # _cpu_wake's queueing case
-                        else:
-                            cpu_wake(cpu, target, value)
-                    elif kind == _GRANT:
-                        if token == target.token:
-                            append((target, value))
-                    elif kind == _THEN_WAIT:
-                        if token == target.token:
-                            # value: (time to wait until, end of burst)
-                            if value[0] <= t:
-                                append((target, value[1]))      # late: go on, keeping the CPU
-                            else:
-                                cpu = target.cpu
-                                queues = cpu.queues
-                                if queues[0] or queues[1]:
-                                    nxt = (queues[0] or queues[1]).popleft()
-                                    if nxt[1].__class__ is _Control or cpu.cost.switch_s <= 0:
-                                        cpu.running = None
-                                        cpu.compute_end = _NEG_INF
-                                        self._cpu_grant(cpu, *nxt)
-                                    else:
-                                        # _cpu_release then _cpu_grant, inlined: the switch, then resume
-                                        proc = nxt[0]
-                                        cpu.running = proc
-                                        cpu.compute_end = _NEG_INF
-                                        cpu.switches += 1
-                                        sw = cpu.cost.switch_s
-                                        cpu.busy_s += sw
-                                        heappush(heap, (t + sw, next(seq), _GRANT, proc, nxt[1], proc.token))
-                                else:
-                                    cpu.running = None
-                                    cpu.compute_end = _NEG_INF
-                                heappush(heap, (value[0], next(seq), _TIMER, target, value[1], 0))
-                    elif kind == _CALL:
-                        target(value)
-                    elif kind == _ALT_TIMER:
-                        if token == target.alt_token and target.alt is not None and not target.alt_woken:
-                            if trace is not None:
-                                trace.record(t, "timer", {"proc": target.name})
-                            target.alt_woken = True
-                            wake(target, _RESCAN)
-                    else:
-                        append((target, value))
-                continue
-            if rng is None or len(ready) == 1:
-                proc, value = popleft()
-            else:
-                i = int(rng.integers(len(ready)))
-                proc, value = ready[i]
-                del ready[i]
+                kind = top[2]
+                if (top[3].cpu is None and untraced if kind == _TIMER else kind == _GRANT or kind == _WAKE) and (
+                        (n := len(heap)) == 1 or (heap[1][0] != t and (n == 2 or heap[2][0] != t))):
+                    # the only event of this instant resumes one process: resume it at once (the
+                    # ready queue is empty) and leave its entry to be replaced by the next push
+                    proc = top[3]
+                    if kind == _GRANT and top[5] != proc.token:
+                        heappop(heap)            # the grant of a preempted burst: nothing to resume
+                        continue
+                    value = top[4]
+                    fired = True
+                else:
+                    self._fire_instant(t, heap, append, trace, wake, cpu_wake)
+                    continue
             self.current = proc
             try:
                 if value.__class__ is _Control:
@@ -566,7 +529,11 @@ class Kernel:
                         if t <= now:
                             cmd = proc.send(None)
                             continue
-                        heappush(heap, (t, next(seq), _TIMER, proc, None, 0))
+                        if fired:
+                            heapreplace(heap, (t, next(seq), _TIMER, proc, None, 0))
+                            fired = False
+                        else:
+                            heappush(heap, (t, next(seq), _TIMER, proc, None, 0))
                         proc.waiting = cmd
                         cpu = proc.cpu
                         if cpu is not None:
@@ -588,10 +555,13 @@ class Kernel:
                         end = self.now + d
                         cpu.busy_s += d
                         cpu.compute_end = end
-                        if cls is Compute:
-                            heappush(heap, (end, next(seq), _GRANT, proc, None, proc.token))
+                        entry = ((end, next(seq), _GRANT, proc, None, proc.token) if cls is Compute else
+                                 (end, next(seq), _THEN_WAIT, proc, (cmd.time, end), proc.token))
+                        if fired:
+                            heapreplace(heap, entry)
+                            fired = False
                         else:
-                            heappush(heap, (end, next(seq), _THEN_WAIT, proc, (cmd.time, end), proc.token))
+                            heappush(heap, entry)
                         break
                     else:
                         cmd = slow_command(proc, cmd)
@@ -600,9 +570,13 @@ class Kernel:
             except ChannelPoisoned as exc:
                 self._finish(proc, "poisoned", None, exc)
             except _HaltSignal:
+                if fired:
+                    heappop(heap)
                 halt, self._halt = self._halt, None
                 return RunResult(StopReason.STOPPED, self.now, stopped_by=halt.process, message=halt.reason)
             except Exception as exc:
+                if fired:
+                    heappop(heap)
                 self._finish(proc, "failed", None, exc)
                 raise ProcessFailed(proc.name, self.now, exc) from exc
         # nothing can run and no event is pending
@@ -617,6 +591,72 @@ class Kernel:
         if until is not None and until > self.now:
             self.now = float(until)
         return RunResult(StopReason.IDLE, self.now)
+
+    def _fire_instant(self, t: float, heap: list, append: Any, trace: Any, wake: Any, cpu_wake: Any) -> None:
+        """Release every event at time `t` (the clock reads `t`): wake processes, grant CPUs, call hops."""
+        heappop, heappush, seq = heapq.heappop, heapq.heappush, self._seq
+        while heap and heap[0][0] == t:
+            _, _, kind, target, value, token = heappop(heap)
+            if kind == _TIMER:
+                if trace is not None:
+                    trace.record(t, "timer", {"proc": target.name})
+                cpu = target.cpu
+                if cpu is None:
+                    append((target, value))
+                elif cpu.running is None:
+                    # the CPU is free: grant it at once (the switch, then resume)
+                    cpu.running = target
+                    cpu.switches += 1
+                    sw = cpu.cost.switch_s
+                    if sw > 0:
+                        cpu.busy_s += sw
+                        heappush(heap, (t + sw, next(seq), _GRANT, target, value, target.token))
+                    else:
+                        append((target, value))
+                elif target.priority >= cpu.running.priority:
+                    cpu.queues[target.priority].append((target, value))   # _cpu_wake's queueing case
+                else:
+                    cpu_wake(cpu, target, value)
+            elif kind == _GRANT:
+                if token == target.token:
+                    append((target, value))
+            elif kind == _THEN_WAIT:
+                if token == target.token:
+                    # value: (time to wait until, end of burst)
+                    if value[0] <= t:
+                        append((target, value[1]))      # late: go on, keeping the CPU
+                    else:
+                        cpu = target.cpu
+                        queues = cpu.queues
+                        if queues[0] or queues[1]:
+                            nxt = (queues[0] or queues[1]).popleft()
+                            if nxt[1].__class__ is _Control or cpu.cost.switch_s <= 0:
+                                cpu.running = None
+                                cpu.compute_end = _NEG_INF
+                                self._cpu_grant(cpu, *nxt)
+                            else:
+                                # _cpu_release then _cpu_grant, inlined: the switch, then resume
+                                proc = nxt[0]
+                                cpu.running = proc
+                                cpu.compute_end = _NEG_INF
+                                cpu.switches += 1
+                                sw = cpu.cost.switch_s
+                                cpu.busy_s += sw
+                                heappush(heap, (t + sw, next(seq), _GRANT, proc, nxt[1], proc.token))
+                        else:
+                            cpu.running = None
+                            cpu.compute_end = _NEG_INF
+                        heappush(heap, (value[0], next(seq), _TIMER, target, value[1], 0))
+            elif kind == _CALL:
+                target(value)
+            elif kind == _ALT_TIMER:
+                if token == target.alt_token and target.alt is not None and not target.alt_woken:
+                    if trace is not None:
+                        trace.record(t, "timer", {"proc": target.name})
+                    target.alt_woken = True
+                    wake(target, _RESCAN)
+            else:
+                append((target, value))
 
     # ----- commands off the hot path ----------------------------------------------------------------
 

@@ -44,7 +44,40 @@ def to_jsonable(value: Any) -> Any:
 
 
 def _to_jsonable_other(value: Any) -> Any:
-    """`to_jsonable` for everything but the exact built-in scalars, tuples and lists."""
+    """`to_jsonable` for everything but the exact built-in scalars, tuples and lists: by the
+    converter of the value's class, found once per class (a message or a ping is converted many
+    times per run)."""
+    converter = _CONVERTERS.get(value.__class__)
+    if converter is None:
+        converter = _CONVERTERS[value.__class__] = _converter_for(value)
+    return converter(value)
+
+
+def _via_to_trace(value: Any) -> Any:
+    return to_jsonable(value.to_trace())
+
+
+def _via_enum(value: Any) -> Any:
+    return value.name
+
+
+def _converter_for(value: Any) -> Callable[[Any], Any]:
+    """The conversion of `value`'s class: `to_trace()` or the enum's name when the class has one,
+    else the general rules (`_convert_other`)."""
+    if isinstance(value, (bool, str, int, float, list, tuple, dict, set, frozenset, np.generic, np.ndarray)):
+        return _convert_other          # those rules come first, whatever else the class has
+    if isinstance(value, enum.Enum):
+        return _via_enum
+    if callable(getattr(value.__class__, "to_trace", None)):
+        return _via_to_trace
+    return _convert_other
+
+
+_CONVERTERS: dict[type, Callable[[Any], Any]] = {}
+
+
+def _convert_other(value: Any) -> Any:
+    """The general rules of `to_jsonable` for a value of any other class."""
     if value is None or isinstance(value, (bool, str)):
         return value
     if isinstance(value, int):
@@ -125,8 +158,9 @@ class Trace:
         when `kinds` leaves its kind out."""
         if self.kinds is not None and kind not in self.kinds:
             return None
-        event = {k: v if v.__class__ is str else to_jsonable(v) for k, v in fields.items()}
-        event["t"] = to_jsonable(float(t))
+        event = {k: v if (c := v.__class__) is str or c is int or (c is float and v - v == 0.0) or v is None
+                 else to_jsonable(v) for k, v in fields.items()}
+        event["t"] = t if t.__class__ is float and t - t == 0.0 else to_jsonable(float(t))
         event["seq"] = self._seq
         event["kind"] = kind
         self._seq += 1

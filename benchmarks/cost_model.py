@@ -1,0 +1,347 @@
+"""The cost model of one guidance sample of the closed loop (docs/performance.md, its first table).
+
+    python benchmarks/cost_model.py [--duration S] [--repeat N] [--markdown]
+
+One run of sim-steep-cooperative is instrumented: each part of the loop is timed by a wrapper around
+its entry point (thread CPU time, so the other jobs of a loaded machine do not count), and the rest
+of the run is the kernel, the ABCM/1 mail boxes and the agents' interpreters with their primitive
+actions. Each part is divided by the number of guidance samples (the pilot's 0.4 s period).
+
+The floor of each part is measured in the same script on the same inputs, replayed:
+- trace: the C JSON encoder on events already converted to JSON types, plus SHA-256 of the lines;
+- sonar: the same ray cast given only the segments within range (no candidate search);
+- grid: the bare numpy writes of the same marked cells (what the template path reduces it to);
+- navigation: the same predict / update equations in plain numpy with a solve instead of an inverse;
+- kernel: bare generator resumptions through a deque, one per process resumption of the run;
+- plant and interpreter: their measured cost (not redesigned here; the plant is the same code the
+  plain-Python reference loop runs).
+The limit of the design is the sample period over the sum of the floors. The timed wrappers cost a
+few hundred ns per call; the untimed run beside them gives the real-time factor without them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from aop.plants import grid as grid_mod                     # noqa: E402
+from aop.plants.geometry import cast_rays_indexed           # noqa: E402
+from aop.runtime import kernel as kernel_mod                # noqa: E402
+from aop.runtime import trace as trace_mod                  # noqa: E402
+from aop.scenario import build as build_mod                 # noqa: E402
+from aop.scenario import load                               # noqa: E402
+from aop.scenario import runner as runner_mod               # noqa: E402
+
+clock = time.thread_time
+
+
+class Meter:
+    """Accumulated CPU seconds and calls per part, from wrapped functions (no double counting of a
+    part inside itself: a re-entrant call is not timed again)."""
+
+    def __init__(self) -> None:
+        self.seconds: Counter = Counter()
+        self.calls: Counter = Counter()
+        self._inside: set = set()
+        self._undo: list = []
+
+    def wrap(self, owner, name: str, part: str, exclude: str | None = None) -> None:
+        original = getattr(owner, name)
+        meter = self
+
+        def timed(*args, **kwargs):
+            if part in meter._inside:
+                return original(*args, **kwargs)
+            meter._inside.add(part)
+            start = clock()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                meter.seconds[part] += clock() - start
+                meter.calls[part] += 1
+                meter._inside.discard(part)
+
+        setattr(owner, name, timed)
+        self._undo.append((owner, name, original))
+
+    def restore(self) -> None:
+        for owner, name, original in reversed(self._undo):
+            setattr(owner, name, original)
+        self._undo.clear()
+
+
+def instrumented_run(duration: float) -> dict:
+    """One instrumented run: CPU seconds per part, resumptions, events and the inputs to replay."""
+    scenario = load("sim-steep-cooperative").with_overrides({"duration_s": duration})
+    meter = Meter()
+    replay: dict[str, list] = {"pings": [], "marks": [], "nav": []}
+    resumptions = [0]
+
+    World = build_mod.World
+    meter.wrap(World, "ping", "sonar")
+    meter.wrap(World, "_navigate", "navigation")
+    meter.wrap(World, "_step", "plant (vehicle, autopilot, sensors)")
+    meter.wrap(grid_mod.OccupancyGrid, "update_beams", "grid update")
+    meter.wrap(grid_mod.OccupancyGrid, "window_search", "grid window search")
+    meter.wrap(grid_mod.OccupancyGrid, "scroll_to", "grid scroll")
+    meter.wrap(runner_mod.AgentTrace, "record", "trace (convert, encode, hash)")
+
+    original_ping = World.ping
+
+    def ping_recording(self):
+        replay["pings"].append((self.position, self.pitch, self._mounts.copy(), self.terrain))
+        return original_ping(self)
+
+    World.ping = ping_recording
+    original_apply = grid_mod.OccupancyGrid._apply
+
+    def apply_recording(self, marks):
+        flat = []
+        for mark in marks:
+            if mark[0] == "flat":
+                flat.append((np.asarray(mark[1]), np.asarray(mark[2])))
+            else:
+                (rows, cols), free, occ = mark[1], mark[2], mark[3]
+                r, c = np.nonzero(free)
+                f = (r + rows.start) * self.n + (c + cols.start)
+                if occ is not None:
+                    r, c = np.nonzero(occ)
+                    o = (r + rows.start) * self.n + (c + cols.start)
+                else:
+                    o = np.zeros(0, np.intp)
+                flat.append((f, o))
+        replay["marks"].append(flat)
+        return original_apply(self, marks)
+
+    grid_mod.OccupancyGrid._apply = apply_recording
+    original_navigate = World._navigate
+
+    def navigate_recording(self):
+        kf = self.navigator.filter
+        replay["nav"].append((kf.F, kf.B, kf.H, kf.Q, kf.R, kf.x.copy(), kf.P.copy(),
+                              np.array([float(self.autopilot.elevator)]), np.asarray(self._measured, float)))
+        return original_navigate(self)
+
+    World._navigate = navigate_recording
+    original_spawn = kernel_mod.Kernel.spawn
+
+    def spawn_counting(self, *args, **kwargs):
+        proc = original_spawn(self, *args, **kwargs)
+        send, throw = proc.send, proc.throw
+
+        def counted_send(value):
+            resumptions[0] += 1
+            return send(value)
+
+        def counted_throw(exc):
+            resumptions[0] += 1
+            return throw(exc)
+
+        proc.send, proc.throw = counted_send, counted_throw
+        return proc
+
+    kernel_mod.Kernel.spawn = spawn_counting
+    try:
+        start = clock()
+        result = runner_mod.run_scenario(scenario, keep_trace=True)
+        total = clock() - start
+    finally:
+        meter.restore()
+        World.ping, World._navigate = original_ping, original_navigate
+        grid_mod.OccupancyGrid._apply = original_apply
+        kernel_mod.Kernel.spawn = original_spawn
+    events = result.trace.events
+    kinds = Counter(e["kind"] for e in events)
+    seconds = dict(meter.seconds)
+    # _step includes _navigate: keep the parts exclusive
+    seconds["plant (vehicle, autopilot, sensors)"] -= seconds.get("navigation", 0.0)
+    return {"total": total, "seconds": seconds, "calls": dict(meter.calls), "events": events,
+            "kinds": kinds, "resumptions": resumptions[0], "samples": kinds["sample"],
+            "messages": result.summary["messages"], "sim_time": result.summary["sim_time_s"],
+            "replay": replay}
+
+
+def best(fn, repeat: int) -> float:
+    """Best CPU time of `repeat` calls of fn."""
+    times = []
+    for _ in range(repeat):
+        start = clock()
+        fn()
+        times.append(clock() - start)
+    return min(times)
+
+
+def floor_trace(events: list[dict], repeat: int) -> float:
+    encode = trace_mod._encode
+
+    def run() -> None:
+        h = hashlib.sha256()
+        for e in events:
+            h.update((encode(e) + "\n").encode())
+
+    return best(run, repeat)
+
+
+def floor_sonar(pings: list, repeat: int) -> float:
+    """The cast of every ping's 4 × 7 rays against the segments within range only."""
+    from aop.plants.sonar import auv_array
+    sonar = auv_array()
+    prepared = []
+    for position, pitch, mounts, terrain in pings:
+        seg = terrain.segments
+        p = np.asarray(position, float)
+        near = np.hypot(seg[:, :, 0] - p[0], seg[:, :, 1] - p[1]).min(axis=1) <= 60.0
+        angles = (np.radians(mounts) + pitch)[:, None] + np.radians(sonar.transducers[0].half_width_deg) \
+            * np.linspace(-1, 1, sonar.rays_per_beam)
+        dirs = np.stack([np.sin(angles), np.cos(angles)], axis=-1).reshape(1, -1, 2)
+        prepared.append((p[None], dirs, np.ascontiguousarray(seg[near])))
+
+    def run() -> None:
+        for origin, dirs, seg in prepared:
+            cast_rays_indexed(origin, dirs, seg, 50.0)
+
+    return best(run, repeat)
+
+
+def floor_grid(marks: list, repeat: int) -> float:
+    flat = np.zeros(500 * 500, np.int8)
+
+    def run() -> None:
+        for beams in marks:
+            for free, _ in beams:
+                flat[free] = 1
+            for _, occ in beams:
+                flat[occ] = 2
+
+    return best(run, repeat)
+
+
+def floor_navigation(nav: list, repeat: int) -> float:
+    def run() -> None:
+        for F, B, H, Q, R, x, P, u, z in nav:
+            x = F @ x + B @ u
+            P = F @ P @ F.T + Q
+            PHt = P @ H.T
+            S = H @ PHt + R
+            K = np.linalg.solve(S, PHt.T).T
+            x = x + K @ (z - H @ x)
+            P = P - K @ H @ P
+
+    return best(run, repeat)
+
+
+def floor_kernel(resumptions: int, repeat: int) -> float:
+    """Resume `resumptions` generators through a deque: the least any generator kernel pays."""
+    from collections import deque
+
+    def gen():
+        while True:
+            yield None
+
+    def run() -> None:
+        procs = [gen() for _ in range(8)]
+        ready = deque((g, None) for g in procs)
+        for g in procs:
+            g.send(None)
+        popleft, append = ready.popleft, ready.append
+        for _ in range(resumptions):
+            g, v = popleft()
+            g.send(v)
+            append((g, None))
+
+    return best(run, repeat)
+
+
+def untimed_factor(duration: float, repeat: int) -> tuple[float, float]:
+    """Real-time factor of the plain run and of the reference loop (CPU time, best of `repeat`)."""
+    from aop.agents.reference_loop import run_reference
+    from aop.scenario.build import derive_seeds, make_terrain
+    scenario = load("sim-steep-cooperative").with_overrides({"duration_s": duration})
+    ours = best(lambda: runner_mod.run_scenario(scenario), repeat)
+    terrain = make_terrain(scenario, derive_seeds(scenario.seed)["terrain"])
+    ref = best(lambda: run_reference(terrain, "cooperative", duration=duration, seed=scenario.seed), repeat)
+    return duration / ours, duration / ref
+
+
+def model(duration: float, repeat: int) -> dict:
+    run = instrumented_run(duration)
+    n = run["samples"]
+    us = lambda s: 1e6 * s / n                              # noqa: E731
+    measured = run["seconds"]
+    rest = run["total"] - sum(measured.values())
+    kernel_floor = floor_kernel(run["resumptions"], repeat)
+    parts = [
+        ("sonar", measured["sonar"], floor_sonar(run["replay"]["pings"], repeat)),
+        ("grid update", measured["grid update"], floor_grid(run["replay"]["marks"], repeat)),
+        ("grid window search + scroll", measured.get("grid window search", 0) + measured.get("grid scroll", 0),
+         None),
+        ("navigation (filterpy)", measured["navigation"], floor_navigation(run["replay"]["nav"], repeat)),
+        ("plant (vehicle, autopilot, sensors)", measured["plant (vehicle, autopilot, sensors)"], None),
+        ("trace (convert, encode, hash)", measured["trace (convert, encode, hash)"],
+         floor_trace(run["events"], repeat)),
+        ("kernel + ABCM + interpreters + actions", rest, None),
+    ]
+    rows = [{"part": p, "us": us(m), "floor_us": us(f if f is not None else m), "floor_measured": f is not None}
+            for p, m, f in parts]
+    ours, ref = untimed_factor(duration, repeat)
+    floor_total = sum(r["floor_us"] for r in rows) - us(rest) + us(kernel_floor)
+    return {"duration_s": duration, "samples": n, "events": len(run["events"]),
+            "resumptions": run["resumptions"], "messages": run["messages"],
+            "resumptions_per_sample": run["resumptions"] / n, "events_per_sample": len(run["events"]) / n,
+            "rows": rows, "total_us": us(run["total"]), "kernel_floor_us": us(kernel_floor),
+            "realtime_factor": ours, "reference_factor": ref,
+            "floor_total_us_without_interpreter": floor_total,
+            "interpreter_and_kernel_us": us(rest)}
+
+
+def markdown(m: dict) -> str:
+    lines = [f"sim-steep-cooperative, {m['duration_s']:g} s simulated, {m['samples']} guidance samples "
+             f"(0.4 s), {m['events_per_sample']:.1f} trace events and {m['resumptions_per_sample']:.1f} "
+             f"process resumptions per sample; CPU time, best of the floors' replays.", "",
+             "| part | measured µs / sample | floor µs / sample | floor from |", "|---|---:|---:|---|"]
+    how = {"sonar": "the same cast on the segments in range only",
+           "grid update": "bare numpy writes of the same cells",
+           "navigation (filterpy)": "the same equations in plain numpy, solve for the gain",
+           "trace (convert, encode, hash)": "C JSON encoder on ready events + SHA-256",
+           "kernel + ABCM + interpreters + actions":
+               f"kernel floor {m['kernel_floor_us']:.0f} µs (bare generator resumptions); the rest "
+               f"is the interpreters'"}
+    for r in m["rows"]:
+        lines.append(f"| {r['part']} | {r['us']:.0f} | "
+                     f"{r['floor_us']:.0f}{'' if r['floor_measured'] else ' (as measured)'} | "
+                     f"{how.get(r['part'], 'not redesigned here')} |")
+    lines.append(f"| **total** | **{m['total_us']:.0f}** | | |")
+    limit_all = 0.4e6 / m["floor_total_us_without_interpreter"]
+    lines += ["", f"Uninstrumented: real-time factor {m['realtime_factor']:.0f}× against the plain-Python "
+                  f"reference loop's {m['reference_factor']:.0f}× (ratio "
+                  f"{m['realtime_factor'] / m['reference_factor']:.2f}; CPU time, same run).",
+              f"Limit of the design with every part at its floor and the interpreters free: "
+              f"{m['floor_total_us_without_interpreter']:.0f} µs / sample, a real-time factor of "
+              f"{limit_all:.0f}×; the interpreters' and actions' share today is "
+              f"{m['interpreter_and_kernel_us'] - m['kernel_floor_us']:.0f} µs / sample beyond the kernel floor."]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=300.0)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--markdown", action="store_true", help="print the docs/performance.md table")
+    args = parser.parse_args(argv)
+    m = model(args.duration, args.repeat)
+    print(markdown(m) if args.markdown else json.dumps(m, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
