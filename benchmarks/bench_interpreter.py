@@ -4,7 +4,10 @@
 counter belief and increments it by a rule until 5. Both sides build their 1000 agents from source
 and run them to the end, in the same run; the row is agents counted per second (build + run).
 `interpreter.token_ring` passes one token around a ring of 500 agents (an INFORM to the successor
-at each tick that holds the token); messages per second of wall time.
+at each tick that holds the token); messages per second of wall time. Its anchor is the same ring in
+SimPy: 500 processes, one Store each as the mail box, each hop waiting the virtual time a hop takes
+in ours (so both simulate the same timeline), with no interpreter at all: the row says what the
+agents' minds and ABCM/1 cost on top of a bare discrete-event message pass.
 """
 
 from __future__ import annotations
@@ -87,7 +90,35 @@ def run_ring(agents: int, passes: int) -> float:
     system.external("starter").post_inform(names[0], "token", 0.0)
     system.run()
     holder = names[passes % agents]
+    _last_ring_time[0] = kernel.now
     return system.agents[holder].mind.belief("token")
+
+
+_last_ring_time = [0.0]
+
+
+def run_ring_simpy(agents: int, passes: int, hop_s: float) -> int:
+    """The anchor: a SimPy ring of `agents` processes, Stores as mail boxes, `hop_s` per hop."""
+    import simpy
+    env = simpy.Environment()
+    boxes = [simpy.Store(env) for _ in range(agents)]
+    last = [0]
+
+    def node(i):
+        inbox, out = boxes[i], boxes[(i + 1) % agents]
+        while True:
+            n = yield inbox.get()
+            last[0] = n
+            if n >= passes:
+                return
+            yield env.timeout(hop_s)
+            yield out.put(n + 1)
+
+    for i in range(agents):
+        env.process(node(i))
+    boxes[0].put(0)
+    env.run()
+    return last[0]
 
 
 def benchmarks(quick: bool) -> list[dict]:
@@ -100,6 +131,10 @@ def benchmarks(quick: bool) -> list[dict]:
     passes = 5_000 if quick else 100_000
     assert run_ring(500, passes) == passes
     ring = best_time(lambda: run_ring(500, passes), 1)
-    return [row("interpreter.token_ring", passes / ring, "messages/s"),
+    hop_s = _last_ring_time[0] / passes
+    assert run_ring_simpy(500, passes, hop_s) == passes
+    ring_simpy = best_time(lambda: run_ring_simpy(500, passes, hop_s), 3)
+    return [row("interpreter.token_ring", passes / ring, "messages/s",
+                anchor=f"simpy Store ring, same hop time", anchor_value=passes / ring_simpy),
             row("interpreter.counting", n / ours, "agents counted/s", anchor="python-agentspeak 0.2.2",
                 anchor_value=n / theirs)]
