@@ -96,14 +96,34 @@ def cast_rays_indexed(origins: np.ndarray, directions: np.ndarray, segments: np.
     return distances, index
 
 
+_BOXES: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}   # memory -> (segments, lo, hi)
+
+
+def _boxes(segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The segments' bounding boxes, lo and hi (2, S) with rows x and z: computed once for memory
+    nothing can write (a terrain's frozen segments: every ping of a run casts against them). The
+    entry holds the array, so its memory is not reused while it is cached."""
+    a = segments
+    while isinstance(a, np.ndarray):
+        if a.flags.writeable:
+            return segments.min(axis=1).T, segments.max(axis=1).T
+        a = a.base
+    key = (segments.__array_interface__["data"][0], segments.shape, segments.strides, segments.dtype.str)
+    entry = _BOXES.get(key)
+    if entry is None:
+        if len(_BOXES) >= 16:
+            _BOXES.clear()
+        entry = _BOXES[key] = (segments, segments.min(axis=1).T, segments.max(axis=1).T)
+    return entry[1], entry[2]
+
+
 def _segments_near(origins: np.ndarray, segments: np.ndarray, max_range: float) -> np.ndarray:
     """For each origin, the indices of segments whose bounding box comes within `max_range` of it.
 
     Returns a (V, K) array padded with −1, K the largest count over the vehicles (a vectorised
     gather: no Python loop over vehicles).
     """
-    lo = segments.min(axis=1).T  # (2, S): rows x, z
-    hi = segments.max(axis=1).T
+    lo, hi = _boxes(segments)  # (2, S): rows x, z
     # Distance from each origin to each segment's box, a cheap lower bound of the true distance,
     # per axis on contiguous (V, S) arrays.
     ox = origins[:, 0:1]

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -127,6 +128,20 @@ class SonarArray:
         """The transducers' body-frame angles (degrees), in order."""
         return np.array([t.angle_deg for t in self.transducers])
 
+    @cached_property
+    def _constants(self) -> tuple[np.ndarray, ...]:
+        """Per-beam arrays every ping uses, built once (the array is frozen): body angles (deg),
+        half-widths (rad), the fan's spread over ±1, maximum ranges, range-noise deviations."""
+        n_rays = self.rays_per_beam
+        consts = (self.mount_angles_deg,
+                  np.radians([t.half_width_deg for t in self.transducers]),
+                  np.linspace(-1.0, 1.0, n_rays) if n_rays > 1 else np.zeros(1),
+                  np.array([t.max_range for t in self.transducers]),
+                  np.array([t.range_noise_std for t in self.transducers]))
+        for a in consts:
+            a.flags.writeable = False
+        return consts
+
     def ping(self, terrain: Terrain, position: tuple[float, float] | np.ndarray, pitch: float,
              rng: np.random.Generator, mount_angles_deg: np.ndarray | None = None) -> SonarReading:
         """Ping every transducer of one vehicle at `position` (x, z) and `pitch` θ (rad, nose up).
@@ -147,14 +162,12 @@ class SonarArray:
         positions = np.asarray(positions, dtype=float).reshape(-1, 2)
         pitches = np.asarray(pitches, dtype=float).reshape(-1)
         n_vehicles, n_beams, n_rays = positions.shape[0], len(self.transducers), self.rays_per_beam
-        mounts = (np.broadcast_to(self.mount_angles_deg, (n_vehicles, n_beams))
+        body_angles, half_width, spread, max_range, sigma = self._constants
+        mounts = (np.broadcast_to(body_angles, (n_vehicles, n_beams))
                   if mount_angles_deg is None else np.asarray(mount_angles_deg, float).reshape(n_vehicles, n_beams))
         beam_angles = np.radians(mounts) + pitches[:, None]  # a + θ, (V, B)
-        half_width = np.radians([t.half_width_deg for t in self.transducers])  # (B,)
-        spread = np.linspace(-1.0, 1.0, n_rays) if n_rays > 1 else np.zeros(1)
         ray_angles = beam_angles[:, :, None] + half_width[:, None] * spread  # (V, B, R)
         directions = direction_from_angle(ray_angles)  # (V, B, R, 2)
-        max_range = np.array([t.max_range for t in self.transducers])  # (B,)
 
         flat_dirs = directions.reshape(n_vehicles, n_beams * n_rays, 2)
         t, index = cast_rays_indexed(positions, flat_dirs, terrain.segments, float(max_range.max()))
@@ -171,7 +184,6 @@ class SonarArray:
         first = np.argmin(t_returned, axis=2)  # the first return of each beam's fan
         true_ranges = np.take_along_axis(t_returned, first[..., None], axis=2)[..., 0]
         echo = np.isfinite(true_ranges)
-        sigma = np.array([t.range_noise_std for t in self.transducers])
         measured = np.clip(true_ranges + sigma * noise, 0.0, max_range)
         ranges = np.where(echo, measured, np.broadcast_to(max_range, echo.shape))
         hit_incidence = np.take_along_axis(incidence, first[..., None], axis=2)[..., 0]
