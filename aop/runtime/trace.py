@@ -5,7 +5,9 @@ canonical so that equal runs give byte-identical files: keys sorted, no spaces, 
 shortest round-trip repr, and no NaN/Infinity (non-finite floats become the strings "nan", "inf",
 "-inf"). Values that are not JSON are converted by `to_jsonable` (numpy arrays and scalars, enums,
 dataclasses, tuples, sets, objects with a `to_trace()` method); anything else becomes its type name,
-never its repr (a repr may hold a memory address, which would break reproducibility).
+never its repr (a repr may hold a memory address, which would break reproducibility). The converter
+of each class is found once; a frozen dataclass's `to_trace()` is converted once per instance (its
+fields cannot change), so a value traced several times is converted once.
 
 The kernel emits kinds "start", "end", "comm", "timer", "link", "poison", "deadlock"; ABCM/1 emits
 "send" and "receive"; other layers emit their own kinds (belief, commit, action, state, sample,
@@ -57,6 +59,23 @@ def _via_to_trace(value: Any) -> Any:
     return to_jsonable(value.to_trace())
 
 
+_FROZEN_CONVERTED: dict[int, tuple[Any, Any]] = {}   # id -> (frozen value, its JSON-ready form)
+
+
+def _via_to_trace_frozen(value: Any) -> Any:
+    """`to_trace()` of a frozen dataclass, converted once per instance: its fields cannot change,
+    and one value (a ping) is traced several times (sent, believed, passed on). The entry holds the
+    instance, so its id is not reused while it is cached; the result is shared, never mutated."""
+    entry = _FROZEN_CONVERTED.get(id(value))
+    if entry is not None and entry[0] is value:
+        return entry[1]
+    converted = to_jsonable(value.to_trace())
+    if len(_FROZEN_CONVERTED) >= 256:
+        _FROZEN_CONVERTED.clear()
+    _FROZEN_CONVERTED[id(value)] = (value, converted)
+    return converted
+
+
 def _via_enum(value: Any) -> Any:
     return value.name
 
@@ -69,7 +88,8 @@ def _converter_for(value: Any) -> Callable[[Any], Any]:
     if isinstance(value, enum.Enum):
         return _via_enum
     if callable(getattr(value.__class__, "to_trace", None)):
-        return _via_to_trace
+        params = getattr(value.__class__, "__dataclass_params__", None)
+        return _via_to_trace_frozen if params is not None and params.frozen else _via_to_trace
     return _convert_other
 
 
