@@ -54,6 +54,8 @@ class Meter:
         self.calls: Counter = Counter()
         self._inside: set = set()
         self._undo: list = []
+        self.current = "setup"              # the kind of process running now (set by the kernel wrapper)
+        self.by_kind: Counter = Counter()   # seconds of the timed parts, per kind of process
 
     def wrap(self, owner, name: str, part: str, exclude: str | None = None) -> None:
         original = getattr(owner, name)
@@ -62,12 +64,16 @@ class Meter:
         def timed(*args, **kwargs):
             if part in meter._inside:
                 return original(*args, **kwargs)
+            top = not meter._inside          # parts inside parts (navigation in a plant step)
             meter._inside.add(part)
             start = clock()
             try:
                 return original(*args, **kwargs)
             finally:
-                meter.seconds[part] += clock() - start
+                spent = clock() - start
+                meter.seconds[part] += spent
+                if top:
+                    meter.by_kind[meter.current] += spent
                 meter.calls[part] += 1
                 meter._inside.discard(part)
 
@@ -86,6 +92,8 @@ def instrumented_run(duration: float) -> dict:
     meter = Meter()
     replay: dict[str, list] = {"pings": [], "marks": [], "nav": []}
     resumptions = [0]
+    inside: Counter = Counter()   # CPU seconds inside the processes' generators, per kind of process
+    resumed: Counter = Counter()  # resumptions per kind of process
 
     World = build_mod.World
     meter.wrap(World, "ping", "sonar")
@@ -138,19 +146,42 @@ def instrumented_run(duration: float) -> dict:
     def spawn_counting(self, *args, **kwargs):
         proc = original_spawn(self, *args, **kwargs)
         send, throw = proc.send, proc.throw
+        name = proc.name
+        kind = ("abcm" if name.endswith((".mailbox", ".courier")) else
+                "agents" if proc.cpu is not None else "world")
+
+        def timed(resume, value):
+            resumptions[0] += 1
+            resumed[kind] += 1
+            meter.current = kind
+            start = clock()
+            try:
+                return resume(value)
+            finally:
+                inside[kind] += clock() - start
+                meter.current = "kernel"
 
         def counted_send(value):
-            resumptions[0] += 1
-            return send(value)
+            return timed(send, value)
 
         def counted_throw(exc):
-            resumptions[0] += 1
-            return throw(exc)
+            return timed(throw, exc)
 
         proc.send, proc.throw = counted_send, counted_throw
         return proc
 
     kernel_mod.Kernel.spawn = spawn_counting
+    original_run = kernel_mod.Kernel.run
+    in_run = [0.0]
+
+    def run_timed(self, *args, **kwargs):
+        start = clock()
+        try:
+            return original_run(self, *args, **kwargs)
+        finally:
+            in_run[0] += clock() - start
+
+    kernel_mod.Kernel.run = run_timed
     try:
         start = clock()
         result = runner_mod.run_scenario(scenario, keep_trace=True)
@@ -160,13 +191,21 @@ def instrumented_run(duration: float) -> dict:
         World.ping, World._navigate = original_ping, original_navigate
         grid_mod.OccupancyGrid._apply = original_apply
         kernel_mod.Kernel.spawn = original_spawn
+        kernel_mod.Kernel.run = original_run
+    # the rest of the run, by where it was spent: the kernel's own loop (heap, CPUs, channels), the
+    # mail boxes and couriers, the agents' processes (interpreters, actions), the world's processes,
+    # the build before the run; each without the timed parts that ran inside it
+    split = {"kernel scheduler": in_run[0] - sum(inside.values()) - meter.by_kind["kernel"],
+             "ABCM mail boxes + couriers": inside["abcm"] - meter.by_kind["abcm"],
+             "agents (interpreters, actions)": inside["agents"] - meter.by_kind["agents"],
+             "world processes (rest)": inside["world"] - meter.by_kind["world"]}
     events = result.trace.events
     kinds = Counter(e["kind"] for e in events)
     seconds = dict(meter.seconds)
     # _step includes _navigate: keep the parts exclusive
     seconds["plant (vehicle, autopilot, sensors)"] -= seconds.get("navigation", 0.0)
     return {"total": total, "seconds": seconds, "calls": dict(meter.calls), "events": events,
-            "kinds": kinds, "resumptions": resumptions[0], "samples": kinds["sample"],
+            "kinds": kinds, "resumptions": resumptions[0], "split": split, "resumed": dict(resumed), "samples": kinds["sample"],
             "messages": result.summary["messages"], "sim_time": result.summary["sim_time_s"],
             "replay": replay}
 
@@ -289,46 +328,55 @@ def model(duration: float, repeat: int) -> dict:
         ("plant (vehicle, autopilot, sensors)", measured["plant (vehicle, autopilot, sensors)"], None),
         ("trace (convert, encode, hash)", measured["trace (convert, encode, hash)"],
          floor_trace(run["events"], repeat)),
-        ("kernel + ABCM + interpreters + actions", rest, None),
+        ("kernel scheduler", run["split"]["kernel scheduler"], kernel_floor),
+        ("ABCM mail boxes + couriers", run["split"]["ABCM mail boxes + couriers"], None),
+        ("agents (interpreters, actions)", run["split"]["agents (interpreters, actions)"], None),
+        ("world processes (rest)", run["split"]["world processes (rest)"], None),
+        ("outside the kernel: build, deadlock checks, summary", rest - sum(run["split"].values()), None),
     ]
     rows = [{"part": p, "us": us(m), "floor_us": us(f if f is not None else m), "floor_measured": f is not None}
             for p, m, f in parts]
     ours, ref = untimed_factor(duration, repeat)
-    floor_total = sum(r["floor_us"] for r in rows) - us(rest) + us(kernel_floor)
+    agents_us = next(r["us"] for r in rows if r["part"].startswith("agents"))
+    floors = sum(r["floor_us"] for r in rows)
     return {"duration_s": duration, "samples": n, "events": len(run["events"]),
             "resumptions": run["resumptions"], "messages": run["messages"],
             "resumptions_per_sample": run["resumptions"] / n, "events_per_sample": len(run["events"]) / n,
-            "rows": rows, "total_us": us(run["total"]), "kernel_floor_us": us(kernel_floor),
-            "realtime_factor": ours, "reference_factor": ref,
-            "floor_total_us_without_interpreter": floor_total,
-            "interpreter_and_kernel_us": us(rest)}
+            "messages_per_sample": run["messages"] / n,
+            "resumed_per_sample": {k: v / n for k, v in sorted(run["resumed"].items())},
+            "rows": rows, "total_us": us(run["total"]), "realtime_factor": ours, "reference_factor": ref,
+            "floor_total_us": floors, "floor_total_us_without_agents": floors - agents_us}
+
+
+HOW = {"sonar": "the same cast on the segments in range only",
+       "grid update": "bare numpy writes of the same cells",
+       "navigation (filterpy)": "the same equations in plain numpy, solve for the gain",
+       "trace (convert, encode, hash)": "C JSON encoder on ready events + SHA-256",
+       "kernel scheduler": "bare generator resumptions through a deque, as many",
+       "agents (interpreters, actions)": "owned by the interpreter and the pilot's rewrite",
+       "outside the kernel: build, deadlock checks, summary": "paid once per run and once per simulated second"}
 
 
 def markdown(m: dict) -> str:
     lines = [f"sim-steep-cooperative, {m['duration_s']:g} s simulated, {m['samples']} guidance samples "
-             f"(0.4 s), {m['events_per_sample']:.1f} trace events and {m['resumptions_per_sample']:.1f} "
-             f"process resumptions per sample; CPU time, best of the floors' replays.", "",
+             f"(0.4 s); per sample {m['events_per_sample']:.1f} trace events, "
+             f"{m['messages_per_sample']:.1f} messages, {m['resumptions_per_sample']:.1f} process "
+             f"resumptions (" + ", ".join(f"{k} {v:.1f}" for k, v in m["resumed_per_sample"].items())
+             + "). CPU time; floors are the best of the replays.", "",
              "| part | measured µs / sample | floor µs / sample | floor from |", "|---|---:|---:|---|"]
-    how = {"sonar": "the same cast on the segments in range only",
-           "grid update": "bare numpy writes of the same cells",
-           "navigation (filterpy)": "the same equations in plain numpy, solve for the gain",
-           "trace (convert, encode, hash)": "C JSON encoder on ready events + SHA-256",
-           "kernel + ABCM + interpreters + actions":
-               f"kernel floor {m['kernel_floor_us']:.0f} µs (bare generator resumptions); the rest "
-               f"is the interpreters'"}
     for r in m["rows"]:
         lines.append(f"| {r['part']} | {r['us']:.0f} | "
                      f"{r['floor_us']:.0f}{'' if r['floor_measured'] else ' (as measured)'} | "
-                     f"{how.get(r['part'], 'not redesigned here')} |")
-    lines.append(f"| **total** | **{m['total_us']:.0f}** | | |")
-    limit_all = 0.4e6 / m["floor_total_us_without_interpreter"]
-    lines += ["", f"Uninstrumented: real-time factor {m['realtime_factor']:.0f}× against the plain-Python "
-                  f"reference loop's {m['reference_factor']:.0f}× (ratio "
-                  f"{m['realtime_factor'] / m['reference_factor']:.2f}; CPU time, same run).",
-              f"Limit of the design with every part at its floor and the interpreters free: "
-              f"{m['floor_total_us_without_interpreter']:.0f} µs / sample, a real-time factor of "
-              f"{limit_all:.0f}×; the interpreters' and actions' share today is "
-              f"{m['interpreter_and_kernel_us'] - m['kernel_floor_us']:.0f} µs / sample beyond the kernel floor."]
+                     f"{HOW.get(r['part'], 'not redesigned: measured')} |")
+    lines.append(f"| **total** | **{m['total_us']:.0f}** | **{m['floor_total_us']:.0f}** | |")
+    lines += ["", f"Uninstrumented, the same duration: real-time factor {m['realtime_factor']:.0f}× against "
+                  f"the plain-Python reference loop's {m['reference_factor']:.0f}× (ratio "
+                  f"{m['realtime_factor'] / m['reference_factor']:.2f}; CPU time, same script).",
+              f"Limit of this design with every part at its floor: {m['floor_total_us']:.0f} µs per sample, "
+              f"a real-time factor of {0.4e6 / m['floor_total_us']:.0f}× (the instrumented total gives "
+              f"{0.4e6 / m['total_us']:.0f}×); with the agents' share also gone (an upper bound no "
+              f"interpreter reaches): {m['floor_total_us_without_agents']:.0f} µs, "
+              f"{0.4e6 / m['floor_total_us_without_agents']:.0f}×."]
     return "\n".join(lines)
 
 
