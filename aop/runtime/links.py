@@ -30,6 +30,17 @@ def payload_bytes(value: object) -> int:
     dimension, list/tuple/set the sum of the items + 4, dict the sum of keys and values + 4, enum 4,
     dataclass the sum of its fields. Anything else is counted as one word.
     """
+    cls = value.__class__          # the exact built-ins first: no attribute lookup, no isinstance chain
+    if cls is float:
+        return FLOAT_BYTES
+    if cls is str:
+        return (len(value) if value.isascii() else len(value.encode("utf-8"))) + LENGTH_PREFIX_BYTES
+    if cls is int:
+        return WORD_BYTES
+    if cls is bool:
+        return 1
+    if cls is tuple or cls is list:
+        return LENGTH_PREFIX_BYTES + sum(payload_bytes(v) for v in value)
     own = getattr(value, "payload_bytes", None)
     if own is not None:
         return int(own() if callable(own) else own)
