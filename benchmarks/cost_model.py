@@ -86,6 +86,90 @@ class Meter:
         self._undo.clear()
 
 
+def instrument_kernel(meter: Meter, resumptions: list, resumed: Counter, inside: Counter,
+                      in_run: list):
+    """Time every process resumption (per kind: mail boxes and couriers, placed agents' processes,
+    the world's) and every Kernel.run; returns the function that undoes it."""
+    original_spawn = kernel_mod.Kernel.spawn
+
+    def spawn_counting(self, *args, **kwargs):
+        proc = original_spawn(self, *args, **kwargs)
+        send, throw = proc.send, proc.throw
+        name = proc.name
+        kind = ("abcm" if name.endswith((".mailbox", ".courier")) else
+                "agents" if proc.cpu is not None else "world")
+
+        def timed(resume, value):
+            resumptions[0] += 1
+            resumed[kind] += 1
+            meter.current = kind
+            start = clock()
+            try:
+                return resume(value)
+            finally:
+                inside[kind] += clock() - start
+                meter.current = "kernel"
+
+        def counted_send(value):
+            return timed(send, value)
+
+        def counted_throw(exc):
+            return timed(throw, exc)
+
+        proc.send, proc.throw = counted_send, counted_throw
+        return proc
+
+    kernel_mod.Kernel.spawn = spawn_counting
+    original_run = kernel_mod.Kernel.run
+
+    def run_timed(self, *args, **kwargs):
+        start = clock()
+        try:
+            return original_run(self, *args, **kwargs)
+        finally:
+            in_run[0] += clock() - start
+
+    kernel_mod.Kernel.run = run_timed
+
+    def restore() -> None:
+        kernel_mod.Kernel.spawn = original_spawn
+        kernel_mod.Kernel.run = original_run
+
+    return restore
+
+
+def ring_model(agents: int, passes: int) -> dict:
+    """Where the time of one message of the token ring (benchmarks/bench_interpreter.py) goes."""
+    import bench_interpreter
+    bench_interpreter.run_ring(agents, passes)              # warm up (parse cache, imports)
+    meter, resumptions, resumed, inside, in_run = Meter(), [0], Counter(), Counter(), [0.0]
+    restore = instrument_kernel(meter, resumptions, resumed, inside, in_run)
+    try:
+        start = clock()
+        assert bench_interpreter.run_ring(agents, passes) == passes
+        total = clock() - start
+    finally:
+        restore()
+    us = lambda s: 1e6 * s / passes                          # noqa: E731
+    return {"agents": agents, "passes": passes, "total_us": us(total),
+            "kernel_us": us(in_run[0] - sum(inside.values())), "abcm_us": us(inside["abcm"]),
+            "agents_us": us(inside["agents"]), "build_us": us(total - in_run[0]),
+            "resumptions": {k: v / passes for k, v in sorted(resumed.items())}}
+
+
+def ring_markdown(r: dict) -> str:
+    res = ", ".join(f"{k} {v:.1f}" for k, v in r["resumptions"].items())
+    return "\n".join([
+        f"Token ring, {r['agents']} agents on 4 transputers, {r['passes']} messages; per message "
+        f"{sum(r['resumptions'].values()):.1f} process resumptions ({res}):", "",
+        "| part | µs / message |", "|---|---:|",
+        f"| kernel scheduler | {r['kernel_us']:.0f} |",
+        f"| ABCM mail boxes + couriers | {r['abcm_us']:.0f} |",
+        f"| agents (interpreters: control modules, actions) | {r['agents_us']:.0f} |",
+        f"| building the ring | {r['build_us']:.0f} |",
+        f"| **total** | **{r['total_us']:.0f}** |"])
+
+
 def instrumented_run(duration: float) -> dict:
     """One instrumented run: CPU seconds per part, resumptions, events and the inputs to replay."""
     scenario = load("sim-steep-cooperative").with_overrides({"duration_s": duration})
@@ -94,6 +178,7 @@ def instrumented_run(duration: float) -> dict:
     resumptions = [0]
     inside: Counter = Counter()   # CPU seconds inside the processes' generators, per kind of process
     resumed: Counter = Counter()  # resumptions per kind of process
+    in_run = [0.0]                # CPU seconds inside Kernel.run
 
     World = build_mod.World
     meter.wrap(World, "ping", "sonar")
@@ -141,47 +226,7 @@ def instrumented_run(duration: float) -> dict:
         return original_navigate(self)
 
     World._navigate = navigate_recording
-    original_spawn = kernel_mod.Kernel.spawn
-
-    def spawn_counting(self, *args, **kwargs):
-        proc = original_spawn(self, *args, **kwargs)
-        send, throw = proc.send, proc.throw
-        name = proc.name
-        kind = ("abcm" if name.endswith((".mailbox", ".courier")) else
-                "agents" if proc.cpu is not None else "world")
-
-        def timed(resume, value):
-            resumptions[0] += 1
-            resumed[kind] += 1
-            meter.current = kind
-            start = clock()
-            try:
-                return resume(value)
-            finally:
-                inside[kind] += clock() - start
-                meter.current = "kernel"
-
-        def counted_send(value):
-            return timed(send, value)
-
-        def counted_throw(exc):
-            return timed(throw, exc)
-
-        proc.send, proc.throw = counted_send, counted_throw
-        return proc
-
-    kernel_mod.Kernel.spawn = spawn_counting
-    original_run = kernel_mod.Kernel.run
-    in_run = [0.0]
-
-    def run_timed(self, *args, **kwargs):
-        start = clock()
-        try:
-            return original_run(self, *args, **kwargs)
-        finally:
-            in_run[0] += clock() - start
-
-    kernel_mod.Kernel.run = run_timed
+    restore_kernel = instrument_kernel(meter, resumptions, resumed, inside, in_run)
     try:
         start = clock()
         result = runner_mod.run_scenario(scenario, keep_trace=True)
@@ -190,8 +235,7 @@ def instrumented_run(duration: float) -> dict:
         meter.restore()
         World.ping, World._navigate = original_ping, original_navigate
         grid_mod.OccupancyGrid._apply = original_apply
-        kernel_mod.Kernel.spawn = original_spawn
-        kernel_mod.Kernel.run = original_run
+        restore_kernel()
     # the rest of the run, by where it was spent: the kernel's own loop (heap, CPUs, channels), the
     # mail boxes and couriers, the agents' processes (interpreters, actions), the world's processes,
     # the build before the run; each without the timed parts that ran inside it
@@ -380,14 +424,31 @@ def markdown(m: dict) -> str:
     return "\n".join(lines)
 
 
+def write_block(path: str, tag: str, text: str) -> None:
+    """Replace the lines between `<!-- tag:begin -->` and `<!-- tag:end -->` in `path` by `text`."""
+    doc = Path(path).read_text(encoding="utf-8")
+    begin, end = f"<!-- {tag}:begin -->", f"<!-- {tag}:end -->"
+    if begin not in doc or end not in doc:
+        raise SystemExit(f"error: {path}: no {begin} … {end} block to replace")
+    head, rest = doc.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    Path(path).write_text(f"{head}{begin}\n{text}\n{end}{tail}", encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=300.0)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--markdown", action="store_true", help="print the docs/performance.md table")
+    parser.add_argument("--write", metavar="DOC", help="replace the cost_model block of DOC with the table")
     args = parser.parse_args(argv)
     m = model(args.duration, args.repeat)
-    print(markdown(m) if args.markdown else json.dumps(m, indent=2))
+    ring = ring_model(500, 4000)
+    if args.write:
+        write_block(args.write, "cost_model", markdown(m))
+        write_block(args.write, "ring_model", ring_markdown(ring))
+    print(markdown(m) + "\n\n" + ring_markdown(ring) if args.markdown or args.write
+          else json.dumps({"closed_loop": m, "token_ring": ring}, indent=2))
     return 0
 
 

@@ -92,13 +92,18 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer and smaller points")
     parser.add_argument("--markdown", action="store_true", help="print the docs/performance.md tables")
+    parser.add_argument("--write", metavar="DOC", help="replace the scaling block of DOC with the tables")
     parser.add_argument("--point", nargs=2, metavar=("KIND", "SIZE"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.point:
         print(json.dumps(point(args.point[0], float(args.point[1]))))
         return 0
     t = tables(args.quick)
-    print(markdown(t) if args.markdown else json.dumps(t, indent=2))
+    if args.write:
+        sys.path.insert(0, str(HERE))
+        from cost_model import write_block
+        write_block(args.write, "scaling", markdown(t))
+    print(markdown(t) if args.markdown or args.write else json.dumps(t, indent=2))
     return 0
 
 

@@ -5,7 +5,9 @@ The whole scheduler is one loop (`Kernel.run`) over two queues:
 - `_heap`: future events (time, seq, kind, target, value, token); `seq` is a global counter, so events
   at the same time fire in the order they were scheduled — the deterministic tiebreak.
 When `_ready` is empty the clock jumps to the earliest event, and every event at that instant is
-moved to `_ready` (or handed to a processor) before any process runs.
+moved to `_ready` (or handed to a processor) before any process runs. (When that instant holds one
+event that resumes one process, the loop resumes it directly and lets the process's next timer or
+burst replace the event's heap entry: the same order, fewer heap operations.)
 
 A process placed on a processor must hold that processor's CPU to run: it is granted the CPU when
 it becomes ready and the CPU is free, pays the process switch (`switch_s`) and then runs until it
