@@ -56,6 +56,7 @@ class Meter:
         self._undo: list = []
         self.current = "setup"              # the kind of process running now (set by the kernel wrapper)
         self.by_kind: Counter = Counter()   # seconds of the timed parts, per kind of process
+        self.calls_by_kind: Counter = Counter()
 
     def wrap(self, owner, name: str, part: str, exclude: str | None = None) -> None:
         original = getattr(owner, name)
@@ -74,6 +75,7 @@ class Meter:
                 meter.seconds[part] += spent
                 if top:
                     meter.by_kind[meter.current] += spent
+                    meter.calls_by_kind[meter.current] += 1
                 meter.calls[part] += 1
                 meter._inside.discard(part)
 
@@ -138,6 +140,56 @@ def instrument_kernel(meter: Meter, resumptions: list, resumed: Counter, inside:
     return restore
 
 
+def wrapper_overheads(n: int = 50_000) -> dict:
+    """What the timing wrappers add per call, to take back out of the measurements: `part_in` is
+    what a timed call of an empty method records, `part_out` the rest of its cost (paid where it was
+    called from); `resume_in` / `resume_out` the same for a process resumption."""
+    meter = Meter()
+
+    class Box:
+        def f(self) -> None:
+            return None
+
+    plain = Box()
+    start = clock()
+    for _ in range(n):
+        plain.f()
+    bare = clock() - start
+    meter.wrap(Box, "f", "empty")
+    start = clock()
+    for _ in range(n):
+        plain.f()
+    wrapped = clock() - start
+    meter.restore()
+    part_in = meter.seconds["empty"] / n
+
+    def idle():
+        while True:
+            yield None
+
+    kernel = kernel_mod.Kernel()
+    counters = ([0], Counter(), Counter(), [0.0])
+    restore = instrument_kernel(Meter(), *counters)
+    try:
+        proc = kernel.spawn(idle(), "idle")
+    finally:
+        restore()
+    gen = idle()
+    next(gen)
+    proc.send(None)
+    start = clock()
+    for _ in range(n):
+        gen.send(None)
+    bare_resume = clock() - start
+    start = clock()
+    for _ in range(n):
+        proc.send(None)
+    wrapped_resume = clock() - start
+    resume_in = (counters[2]["world"]) / (n + 1)
+    return {"part_in": part_in, "part_out": (wrapped - bare) / n - part_in,
+            "resume_in": resume_in, "resume_out": (wrapped_resume - bare_resume) / n - resume_in}
+
+
 def ring_model(agents: int, passes: int) -> dict:
     """Where the time of one message of the token ring (benchmarks/bench_interpreter.py) goes."""
     import bench_interpreter
@@ -151,9 +203,15 @@ def ring_model(agents: int, passes: int) -> dict:
     finally:
         restore()
     us = lambda s: 1e6 * s / passes                          # noqa: E731
-    return {"agents": agents, "passes": passes, "total_us": us(total),
-            "kernel_us": us(in_run[0] - sum(inside.values())), "abcm_us": us(inside["abcm"]),
-            "agents_us": us(inside["agents"]), "build_us": us(total - in_run[0]),
+    cost = wrapper_overheads()
+    n = resumptions[0]
+    kernel = in_run[0] - sum(inside.values()) - n * cost["resume_out"]
+    return {"agents": agents, "passes": passes,
+            "total_us": us(total - n * (cost["resume_in"] + cost["resume_out"])),
+            "kernel_us": us(kernel), "abcm_us": us(inside["abcm"] - resumed["abcm"] * cost["resume_in"]),
+            "agents_us": us(inside["agents"] - resumed["agents"] * cost["resume_in"]),
+            "world_us": us(inside["world"] - resumed["world"] * cost["resume_in"]),
+            "build_us": us(total - in_run[0]),
             "resumptions": {k: v / passes for k, v in sorted(resumed.items())}}
 
 
@@ -166,6 +224,7 @@ def ring_markdown(r: dict) -> str:
         f"| kernel scheduler | {r['kernel_us']:.0f} |",
         f"| ABCM mail boxes + couriers | {r['abcm_us']:.0f} |",
         f"| agents (interpreters: control modules, actions) | {r['agents_us']:.0f} |",
+        f"| unplaced processes (the doorbells that wake sleeping agents) | {r['world_us']:.0f} |",
         f"| building the ring | {r['build_us']:.0f} |",
         f"| **total** | **{r['total_us']:.0f}** |"])
 
@@ -239,15 +298,25 @@ def instrumented_run(duration: float) -> dict:
     # the rest of the run, by where it was spent: the kernel's own loop (heap, CPUs, channels), the
     # mail boxes and couriers, the agents' processes (interpreters, actions), the world's processes,
     # the build before the run; each without the timed parts that ran inside it
-    split = {"kernel scheduler": in_run[0] - sum(inside.values()) - meter.by_kind["kernel"],
-             "ABCM mail boxes + couriers": inside["abcm"] - meter.by_kind["abcm"],
-             "agents (interpreters, actions)": inside["agents"] - meter.by_kind["agents"],
-             "world processes (rest)": inside["world"] - meter.by_kind["world"]}
+    # and without what the wrappers themselves cost (calibrated on empty calls)
+    cost = wrapper_overheads()
+
+    def net(kind: str) -> float:
+        return (inside[kind] - meter.by_kind[kind] - resumed[kind] * cost["resume_in"]
+                - meter.calls_by_kind[kind] * cost["part_out"])
+
+    split = {"kernel scheduler": in_run[0] - sum(inside.values()) - meter.by_kind["kernel"]
+             - resumptions[0] * cost["resume_out"] - meter.calls_by_kind["kernel"] * cost["part_out"],
+             "ABCM mail boxes + couriers": net("abcm"),
+             "agents (interpreters, actions)": net("agents"),
+             "world processes (rest)": net("world")}
     events = result.trace.events
     kinds = Counter(e["kind"] for e in events)
     seconds = dict(meter.seconds)
     # _step includes _navigate: keep the parts exclusive
     seconds["plant (vehicle, autopilot, sensors)"] -= seconds.get("navigation", 0.0)
+    for part, calls in meter.calls.items():
+        seconds[part] -= calls * cost["part_in"]
     return {"total": total, "seconds": seconds, "calls": dict(meter.calls), "events": events,
             "kinds": kinds, "resumptions": resumptions[0], "split": split, "resumed": dict(resumed), "samples": kinds["sample"],
             "messages": result.summary["messages"], "sim_time": result.summary["sim_time_s"],

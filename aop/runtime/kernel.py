@@ -919,7 +919,15 @@ class Kernel:
     def _cpu_wake(self, cpu: Processor, proc: Process, value: Any) -> None:
         running = cpu.running
         if running is None:
-            self._cpu_grant(cpu, proc, value)
+            if value.__class__ is not _Control and cpu.cost.switch_s > 0:
+                # _cpu_grant's common case, inlined: the switch, then resume
+                cpu.running = proc
+                cpu.switches += 1
+                s = cpu.cost.switch_s
+                cpu.busy_s += s
+                heapq.heappush(self._heap, (self.now + s, next(self._seq), _GRANT, proc, value, proc.token))
+            else:
+                self._cpu_grant(cpu, proc, value)
         elif proc.priority < running.priority and cpu.compute_end > self.now:
             # high over low: preempt the low-priority compute burst, keep its remainder for later
             remaining = cpu.compute_end - self.now
@@ -928,7 +936,7 @@ class Kernel:
             then = running.waiting.time if running.waiting.__class__ is ComputeThenWait else None
             cpu.queues[LOW].appendleft((running, _Control("resume", remaining if then is None
                                                           else (remaining, then))))
-            cpu.compute_end = float("-inf")
+            cpu.compute_end = _NEG_INF
             self._cpu_grant(cpu, proc, value)
         else:
             cpu.queues[proc.priority].append((proc, value))
@@ -952,13 +960,13 @@ class Kernel:
         s = cpu.cost.switch_s
         if s > 0:
             cpu.busy_s += s
-            self._push(self.now + s, _GRANT, proc, value, proc.token)
+            heapq.heappush(self._heap, (self.now + s, next(self._seq), _GRANT, proc, value, proc.token))
         else:
             self._ready.append((proc, value))
 
     def _cpu_release(self, cpu: Processor) -> None:
         cpu.running = None
-        cpu.compute_end = float("-inf")
+        cpu.compute_end = _NEG_INF
         high, low = cpu.queues
         if high:
             self._cpu_grant(cpu, *high.popleft())
