@@ -25,6 +25,8 @@ import numpy as np
 from aop.plants.grid import OccupancyGrid
 from aop.runtime.bindings import Actions
 
+from .sonar import believed_data
+
 actions = Actions("mapper")
 
 # The vehicle's home on the grid, as fractions of its side: room ahead and below, where the beams look.
@@ -52,8 +54,8 @@ def _home(grid: OccupancyGrid, data) -> tuple[float, float]:
 def locate_vehicle(ctx) -> bool:
     """Believe map.drift: how far the estimated position is from its home on the grid (the larger
     of the two offsets, as a fraction of the grid's side)."""
-    data = ctx.belief("data")
-    if not hasattr(data, "ranges"):
+    data = believed_data(ctx)
+    if data is None:
         return False
     grid = ctx.env.grid
     side = grid.n * grid.cell
@@ -66,8 +68,8 @@ def locate_vehicle(ctx) -> bool:
 @actions.primitive("recentre.map", instructions=300)
 def recentre_map(ctx) -> bool:
     """Scroll the grid (plants/grid.py `scroll_to`) so the vehicle is at its home again."""
-    data = ctx.belief("data")
-    if not hasattr(data, "ranges"):
+    data = believed_data(ctx)
+    if data is None:
         return False
     ctx.env.grid.scroll_to(_home(ctx.env.grid, data))
     return True
@@ -77,7 +79,7 @@ def recentre_map(ctx) -> bool:
 def update_grid(ctx):
     """Mark each beam's sector of the newest ping (eq. 20); charged per beam on the mapper's CPU."""
     env = ctx.env
-    data = ctx.belief("data")
+    data = believed_data(ctx)
     if data is None or data is env._last:
         return False
     env._last = data

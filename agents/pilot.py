@@ -8,8 +8,8 @@ the mapper, the degraded mode without it, emerging and cruising. These functions
   whether it looks forward, the forward obstacle's point and the line of sight (LOS) to it, the
   distance to the reference point the mind holds, whether it has been passed and the LOS to it,
   whether the bed is within range, how long a beam has repeated the very same echo, how long the
-  downward beam has been silent, the ping's time and the vehicle's position (`ping`,
-  `sample(t, x, z)`); `read.answer` turns
+  downward beam missed its echo within the stale limit, when the newest ping came and where the
+  vehicle was (`ping`, `sample(t, x, z)`); `read.answer` turns
   the mapper's answer into `mapper.free`, `mapper.point` and the LOS to it;
 - *act*: each maneuver computes its command with the guidance laws (agents/guidance.py, through
   the scenario's laws object) and sends it to the plant, and records what it is doing as
@@ -36,9 +36,11 @@ from typing import Any
 
 import numpy as np
 
+from aop.plants.watchdog import WALL_STANDOFF_M
 from aop.runtime.bindings import Actions
 
 from .guidance import Percept, limit_pitch_step, survey_beam_deg
+from .sonar import believed_data
 
 actions = Actions("pilot")
 
@@ -55,6 +57,18 @@ MANEUVERS = tuple(STATE_OF)
 # the map's view of obstacles beyond the sonar's beams is lost, so the margin it bought is taken
 # back in altitude.
 WIDE_MARGIN_FACTOR = 1.5
+
+# Sonar health (docs/faults.md; the decision is pilot.aop's): the data are stale after this long
+# without a new ping, with a beam frozen, or with the downward beam failing (`[agents.pilot]
+# stale_s`, sensed as `stale.limit`): twelve of the sonar operator's 0.4 s INFORMs, so a sonar losing
+# half its pings (a gap this long once in about 4000 pings) is not taken for a dead one; meanwhile
+# the vehicle flies 5 m (the carriage 1 m) blind, a fifth (a third) of the 25 m (3 m) collision
+# limit distance of §4.3.
+DEFAULT_STALE_S = 5.0
+# emerge levels off over the last metres below the surface, as the plant's watchdog does
+EMERGE_EASE_M = 2.0
+# the vehicle's climb that remains (a fifth of the steepest: 6 deg) when blind and reckoned at the surface
+BLIND_CLIMB_SHARE = 0.2
 
 
 @dataclass
@@ -82,7 +96,20 @@ class PilotEnvironment:
     last_data: Any = None
     last_pitch_command: float | None = None
     beam_runs: dict[int, tuple[float, float, bool]] = field(default_factory=dict)  # since, range, echo
-    down_echo_at: float = math.nan
+    down_misses: list[float] = field(default_factory=list)  # ping times of the last stale_s
+    # sonar health: the limit, the log of pilot.aop's B(sonar, ...) changes, the emerge's reckoning
+    stale_s: float = DEFAULT_STALE_S
+    sonar_stale: bool = False
+    stale_log: list[tuple[float, str]] = field(default_factory=list)   # (time, reason or "fresh")
+    last_ping_at: float = math.nan                 # when the newest ping was first believed
+    emerged_at: float = math.nan
+    reckon: tuple[float, float, float] | None = None   # (time, depth, depth rate) while emerging
+    # one command per sample; the held one repeated when a tick sent none (the plant's watchdog)
+    sent_sample: int = -1
+    last_command: Any = None
+    commands: int = 0
+    commands_at_tick: int = 0
+    heartbeat_due: bool = False
     samples_log: list[dict] = field(default_factory=list)
     # the mapper's health as the pilot's beliefs say it, for degraded_s
     mapper_available: bool = True
@@ -117,8 +144,8 @@ def _point(p) -> tuple[str, float, float]:
 def perceive(ctx) -> bool:
     """Turn the newest sonar `data` into numeric beliefs (module doc)."""
     env: PilotEnvironment = ctx.env
-    data = ctx.belief("data")
-    if not hasattr(data, "ranges"):                  # before the first ping (the bare fact `data`)
+    data = believed_data(ctx)
+    if data is None:                                 # before the first ping (the bare fact `data`)
         return False
     laws = env.laws
     if env.samples == 0:                             # the guidance's constants, once
@@ -127,18 +154,20 @@ def perceive(ctx) -> bool:
         ctx.believe("survey.limit", float(p.survey_range))
         ctx.believe("collision.limit", float(p.collision_range))
         ctx.believe("margin", float(p.z0))
+        ctx.believe("stale.limit", float(env.stale_s))
     percept = Percept(data.x, data.z, data.theta, data.z_rate, np.asarray(data.ranges),
                       np.asarray(data.echo), np.asarray(data.mount_deg))
     env.percept = percept
     env.samples += 1
     env.answer = None
     if data is not env.last_data:
-        env.last_data = data
+        env.last_data, env.last_ping_at = data, ctx.now
         _track_beams(env, data)
     fan = laws.fan(percept)
     looking = laws.forward_looking(percept)
     forward = laws.forward_point(percept) if looking else None
-    ctx.believe("ping", ("sample", float(data.time), float(percept.x), float(percept.z)))
+    # when the newest ping came (its arrival: a ping delayed on its way is not yet old) and where
+    ctx.believe("ping", ("sample", float(env.last_ping_at), float(percept.x), float(percept.z)))
     _set(ctx, "forward.looking", bool(looking))
     # the forward beam's range, obstacle and LOS only while it sees one (nothing reads them else)
     if forward is not None:
@@ -163,24 +192,34 @@ def perceive(ctx) -> bool:
     echo = np.asarray(data.echo)
     bed = [i for i in (laws.layout.down, *laws.layout.middle)]
     _set(ctx, "bottom.in.range", bool(echo[bed].any()))
-    frozen = max((data.time - since for i, (since, _, e) in env.beam_runs.items() if e), default=0.0)
-    _set(ctx, "beam.frozen.s", float(frozen))
-    silent = 0.0 if bool(echo[laws.layout.down]) or math.isnan(env.down_echo_at) else data.time - env.down_echo_at
-    _set(ctx, "down.silent.s", float(silent))
+    _set(ctx, "beam.frozen.s", float(_frozen(env, data)[1]))
+    _set(ctx, "down.misses", float(len(env.down_misses)))
     return True
 
 
+def _frozen(env: PilotEnvironment, data: Any) -> tuple[int | None, float]:
+    """The beam that has repeated the very same echo longest, and for how long (ping time, s)."""
+    runs = [(data.time - since, i) for i, (since, _, echo) in env.beam_runs.items() if echo]
+    if not runs:
+        return None, 0.0
+    seconds, beam = max(runs)
+    return beam, float(seconds)
+
+
 def _track_beams(env: PilotEnvironment, data: Any) -> None:
-    """For each beam the laws use, since when (ping time) it has read the very same echo; and when
-    the downward beam last had an echo."""
+    """For each beam the laws use, since when (ping time) it has read the very same echo (a beam
+    without echo is not frozen: it sees nothing), and the ping times of the downward beam's missed
+    echoes within stale_s."""
     layout = env.laws.layout
+    if not data.echo[layout.down]:
+        env.down_misses.append(float(data.time))
+    while env.down_misses and data.time - env.down_misses[0] > env.stale_s:
+        env.down_misses.pop(0)
     for i in layout.fan_indices:
         rng, echo = float(data.ranges[i]), bool(data.echo[i])
         run = env.beam_runs.get(i)
         if run is None or run[2] != echo or (echo and run[1] != rng):
             env.beam_runs[i] = (float(data.time), rng, echo)
-    if bool(data.echo[layout.down]) or math.isnan(env.down_echo_at):
-        env.down_echo_at = float(data.time)
 
 
 @actions.primitive("read.answer", instructions=300)
@@ -245,7 +284,16 @@ def _mapper_free(ctx) -> bool:
 
 def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
     """Record the maneuver being carried out, send the command for `angle` (θref, or the carriage's
-    speed) and the steerable beam's angle."""
+    speed) and the steerable beam's angle. One command per sample: a standing commitment that runs
+    the maneuver again on a tick without a new ping sends nothing, except the held command when
+    the last tick sent none (hold.command: the plant's watchdog must hear a live pilot)."""
+    if env.sent_sample == env.samples:
+        if env.heartbeat_due and env.last_command is not None:
+            env.heartbeat_due = False
+            yield env.command_channel.write(env.last_command)
+        return True
+    env.sent_sample = env.samples
+    env.heartbeat_due = False
     laws = env.laws
     previous = env.state
     state = STATE_OF[maneuver]
@@ -267,7 +315,9 @@ def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
     ctx.emit("pilot", maneuver=maneuver, state=state, symbol=symbol, safe=safe, command=round(value, 6),
              target=None if target is None else [round(v, 6) for v in target],
              mapper_free=ctx.belief("mapper.free"))
-    yield env.command_channel.write(env.make_command(value, beam))
+    env.last_command = env.make_command(value, beam)
+    env.commands += 1
+    yield env.command_channel.write(env.last_command)
     return True
 
 
@@ -344,6 +394,63 @@ def cruise_at_constant_depth(ctx):
 
 @actions.primitive("emerge", instructions=500)
 def emerge(ctx):
-    """Climb away from the terrain at the steepest allowed angle."""
+    """Climb away from the terrain at the steepest allowed angle, levelling off at the surface; with
+    stale sonar data once per tick (no new sample comes to pace it)."""
     env: PilotEnvironment = ctx.env
-    return (yield from _send(ctx, env, env.laws.params.pitch_limit, "emerge"))
+    if ctx.belief("sonar") == "stale" and env.emerged_at != ctx.now:
+        env.sent_sample = -1
+    env.emerged_at = ctx.now
+    return (yield from _send(ctx, env, _emerge_angle(ctx, env), "emerge"))
+
+
+def _emerge_angle(ctx, env: PilotEnvironment) -> float:
+    """The steepest allowed climb (θref; the carriage's path angle), eased to level over the last
+    EMERGE_EASE_M above the safe line: the sea surface, or for the carriage WALL_STANDOFF_M short of
+    the tank's far wall at z = 0. The depth is the newest ping's estimate, dead-reckoned since at
+    the rate of the last emerge command (or the estimated depth rate)."""
+    laws, data, now = env.laws, env.last_data, ctx.now
+    if data is None:
+        return laws.params.pitch_limit
+    base_t, base_z, rate = float(data.time), float(data.z), float(data.z_rate)
+    if env.reckon is not None and env.reckon[0] >= base_t:
+        base_t, base_z, rate = env.reckon
+    depth = base_z + rate * (now - base_t)
+    safe_z = 0.0 if laws.platform == "vehicle" else WALL_STANDOFF_M
+    share = min(1.0, max(0.0, (depth - safe_z) / EMERGE_EASE_M))
+    if laws.platform == "vehicle" and now - env.last_ping_at > env.stale_s:
+        # Blind (no ping): the reckoning ignores the angle of attack and overestimates the climb,
+        # so the vehicle cannot know it has arrived; it keeps climbing gently to the surface.
+        share = max(share, BLIND_CLIMB_SHARE)
+    trim = laws.params.trim_pitch if laws.platform == "vehicle" else 0.0
+    angle = trim + (laws.params.pitch_limit - trim) * share
+    rate = -laws.speed * math.sin(angle) if laws.platform == "vehicle" else laws.speed_for(angle)
+    env.reckon = (now, depth, rate)
+    return angle
+
+
+@actions.primitive("hold.command", instructions=300)
+def hold_command(ctx) -> bool:
+    """At every tick (pilot.aop's check.sonar): note whether a command went out since the last tick
+    (if none did, the next maneuver run repeats the held one), and log pilot.aop's belief about the
+    sonar (`stale_log`: time, and why it is lost, or "fresh")."""
+    env: PilotEnvironment = ctx.env
+    env.heartbeat_due = env.commands == env.commands_at_tick
+    env.commands_at_tick = env.commands
+    stale = ctx.belief("sonar") == "stale"
+    if stale != env.sonar_stale:
+        env.sonar_stale = stale
+        env.stale_log.append((ctx.now, _lost_why(ctx, env) if stale else "fresh"))
+        if not stale:
+            env.reckon = None
+    return True
+
+
+def _lost_why(ctx, env: PilotEnvironment) -> str:
+    """The log's words for pilot.aop's B(sonar.lost, why)."""
+    why, layout = ctx.belief("sonar.lost"), env.laws.layout
+    if why == "beam.stuck" and env.last_data is not None:
+        beam, _ = _frozen(env, env.last_data)
+        return f"beam {layout.nominal_deg[beam]:g} stuck"
+    if why == "down.beam.missing":
+        return f"beam {layout.nominal_deg[layout.down]:g} missing echoes"
+    return "no new ping" if why == "no.new.ping" else str(why)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from aop.agents.pilot import MANEUVERS
+from aop.agents.pilot import DEFAULT_STALE_S, MANEUVERS
 from aop.lang import load_programs
 from aop.runtime.errors import RuntimeModelError
 from aop.scenario import load
@@ -63,11 +63,12 @@ def _maneuvers(result):
 
 
 def test_a_stuck_beam_makes_the_pilot_emerge():
-    scenario = load("sim-steep-cooperative").with_overrides({"duration_s": 12.0})
+    scenario = load("sim-steep-cooperative").with_overrides({"duration_s": 5.0 + DEFAULT_STALE_S + 3.0})
     result = run_scenario(scenario, keep_trace=True, faults=["sonar:30:stuck@5"])
     events = [e for e in result.trace.events if e["kind"] == "pilot"]
     before = {e["maneuver"] for e in events if e["t"] < 5.0}
-    after = [e for e in events if e["t"] > 5.0 + 1.2 + 0.8]
+    after = [e for e in events if e["t"] > 5.0 + DEFAULT_STALE_S + 0.8]
+    assert result.built.pilot.stale_log[0][1] == "beam 30 stuck"
     assert "emerge" not in before
     assert after and {e["maneuver"] for e in after} == {"emerge"}
     assert all("emerge" in e["safe"] for e in after)

@@ -265,6 +265,7 @@ class Interpreter:
             self.commitments.hold(commitment)
             self._emit("commit", id=commitment.ident, to=to, action=commitment.action,
                        standing=True, commitment_kind=commitment.kind)
+        self.derive()                      # the belief rules over the initial beliefs, at the start
 
     def believe(self, fact: Any, value: Any, source: str, at: Any = None) -> None:
         """Newest wins: replace the belief about `fact`, keeping its source and time."""

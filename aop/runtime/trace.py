@@ -5,7 +5,9 @@ canonical so that equal runs give byte-identical files: keys sorted, no spaces, 
 shortest round-trip repr, and no NaN/Infinity (non-finite floats become the strings "nan", "inf",
 "-inf"). Values that are not JSON are converted by `to_jsonable` (numpy arrays and scalars, enums,
 dataclasses, tuples, sets, objects with a `to_trace()` method); anything else becomes its type name,
-never its repr (a repr may hold a memory address, which would break reproducibility).
+never its repr (a repr may hold a memory address, which would break reproducibility). The converter
+of each class is found once; a frozen dataclass's `to_trace()` is converted once per instance (its
+fields cannot change), so a value traced several times is converted once.
 
 The kernel emits kinds "start", "end", "comm", "timer", "link", "poison", "deadlock"; ABCM/1 emits
 "send" and "receive"; other layers emit their own kinds (belief, commit, action, state, sample,
@@ -44,7 +46,58 @@ def to_jsonable(value: Any) -> Any:
 
 
 def _to_jsonable_other(value: Any) -> Any:
-    """`to_jsonable` for everything but the exact built-in scalars, tuples and lists."""
+    """`to_jsonable` for everything but the exact built-in scalars, tuples and lists: by the
+    converter of the value's class, found once per class (a message or a ping is converted many
+    times per run)."""
+    converter = _CONVERTERS.get(value.__class__)
+    if converter is None:
+        converter = _CONVERTERS[value.__class__] = _converter_for(value)
+    return converter(value)
+
+
+def _via_to_trace(value: Any) -> Any:
+    return to_jsonable(value.to_trace())
+
+
+_FROZEN_CONVERTED: dict[int, tuple[Any, Any]] = {}   # id -> (frozen value, its JSON-ready form)
+
+
+def _via_to_trace_frozen(value: Any) -> Any:
+    """`to_trace()` of a frozen dataclass, converted once per instance: its fields cannot change,
+    and one value (a ping) is traced several times (sent, believed, passed on). The entry holds the
+    instance, so its id is not reused while it is cached; the result is shared, never mutated."""
+    entry = _FROZEN_CONVERTED.get(id(value))
+    if entry is not None and entry[0] is value:
+        return entry[1]
+    converted = to_jsonable(value.to_trace())
+    if len(_FROZEN_CONVERTED) >= 256:
+        _FROZEN_CONVERTED.clear()
+    _FROZEN_CONVERTED[id(value)] = (value, converted)
+    return converted
+
+
+def _via_enum(value: Any) -> Any:
+    return value.name
+
+
+def _converter_for(value: Any) -> Callable[[Any], Any]:
+    """The conversion of `value`'s class: `to_trace()` or the enum's name when the class has one,
+    else the general rules (`_convert_other`)."""
+    if isinstance(value, (bool, str, int, float, list, tuple, dict, set, frozenset, np.generic, np.ndarray)):
+        return _convert_other          # those rules come first, whatever else the class has
+    if isinstance(value, enum.Enum):
+        return _via_enum
+    if callable(getattr(value.__class__, "to_trace", None)):
+        params = getattr(value.__class__, "__dataclass_params__", None)
+        return _via_to_trace_frozen if params is not None and params.frozen else _via_to_trace
+    return _convert_other
+
+
+_CONVERTERS: dict[type, Callable[[Any], Any]] = {}
+
+
+def _convert_other(value: Any) -> Any:
+    """The general rules of `to_jsonable` for a value of any other class."""
     if value is None or isinstance(value, (bool, str)):
         return value
     if isinstance(value, int):
@@ -125,8 +178,9 @@ class Trace:
         when `kinds` leaves its kind out."""
         if self.kinds is not None and kind not in self.kinds:
             return None
-        event = {k: v if v.__class__ is str else to_jsonable(v) for k, v in fields.items()}
-        event["t"] = to_jsonable(float(t))
+        event = {k: v if (c := v.__class__) is str or c is int or (c is float and v - v == 0.0) or v is None
+                 else to_jsonable(v) for k, v in fields.items()}
+        event["t"] = t if t.__class__ is float and t - t == 0.0 else to_jsonable(float(t))
         event["seq"] = self._seq
         event["kind"] = kind
         self._seq += 1

@@ -108,6 +108,9 @@ class PlantSection:
                               unit="deg", gt=-90, lt=90)
     hull_radius_m: float = option(0.3, doc="Clearance at or below which the plant counts as collided",
                                   unit="m", ge=0, le=MAX_DEPTH_M)
+    watchdog_s: float = option(2.0, doc="Seconds without a fresh command from the pilot after which the "
+                                        "plant's watchdog takes over and surfaces (0: no watchdog)",
+                               unit="s", ge=0, le=3600)
     transputer: str | None = option(None, doc="Processor that runs the plant and sensor process "
                                               "(none: outside the network)")
     vehicle: VehicleParams | None = option(None, doc="Vehicle parameters (kind = vehicle only)")
@@ -317,6 +320,9 @@ class AgentSpec:
     transputer: str = option(doc="Processor the agent runs on (a name in network.processors)")
     cpu_budget_s: float | None = option(None, doc="Virtual CPU one primitive action may charge before it is "
                                                   "stopped as a runaway (none: 10 tick periods)", unit="s", gt=0)
+    stale_s: float | None = option(None, doc="The pilot: seconds without a new ping, with a beam frozen or "
+                                             "the downward beam failing, after which it believes its sonar "
+                                             "data stale and emerges (none: 5 s; 0: never)", unit="s", ge=0, le=3600)
 
 
 @dataclass(frozen=True, kw_only=True)
