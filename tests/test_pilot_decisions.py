@@ -82,3 +82,19 @@ def test_no_bottom_within_range_makes_the_pilot_cruise_at_constant_depth():
     assert maneuvers and set(maneuvers) == {"cruise.at.constant.depth"}
     commands = {e["command"] for e in result.trace.events if e["kind"] == "pilot"}
     assert len(commands) == 1                                  # a level, constant command
+
+
+def test_docs_point_at_the_lines_of_pilot_aop_that_make_each_transition():
+    """Every row of docs/guidance.md's side-by-side table cites lines of pilot.aop that hold its
+    first quoted fragment (so the table cannot drift from the program)."""
+    lines = (ROOT / "agents" / "pilot.aop").read_text(encoding="utf-8").splitlines()
+    doc = (ROOT / "docs" / "guidance.md").read_text(encoding="utf-8")
+    table = doc[doc.index("| Fig. 7 | pilot.aop (line) |"):].split("\n\n")[0].splitlines()[2:]
+    assert len(table) >= 10
+    for row in table:
+        cell = row.split("|")[2]
+        fragment = re.search(r"`([^`]+)`", cell).group(1)
+        first = re.search(r"\((\d+)(?:–(\d+))?", cell[cell.index(fragment):])
+        start, end = int(first.group(1)), int(first.group(2) or first.group(1))
+        text = " ".join(l.strip() for l in lines[start - 1:end])
+        assert fragment in text, f"{fragment!r} is not at pilot.aop lines {start}-{end}"
