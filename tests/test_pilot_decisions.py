@@ -98,3 +98,21 @@ def test_docs_point_at_the_lines_of_pilot_aop_that_make_each_transition():
         start, end = int(first.group(1)), int(first.group(2) or first.group(1))
         text = " ".join(l.strip() for l in lines[start - 1:end])
         assert fragment in text, f"{fragment!r} is not at pilot.aop lines {start}-{end}"
+
+
+def test_the_mapper_scrolls_when_mapper_aop_says_the_vehicle_drifted():
+    """mapper.aop decides: `map.drift > scroll.drift → B(map, drifted)`, and scroll.map recentres
+    only then; the sensed drift after a recentre is back near zero."""
+    result = run_scenario(load("sim-steep-cooperative").with_overrides({"duration_s": 40.0}), keep_trace=True)
+    events = [e for e in result.trace.events if e.get("agent") == "mapper"]
+    drift = None
+    recentres = 0
+    for e in events:
+        if e["kind"] == "belief" and e["fact"] == "map.drift":
+            drift = e["value"]
+        elif e["kind"] == "action" and e["action"] == "recentre.map":
+            recentres += 1
+            assert drift is not None and drift > 0.1
+    assert recentres >= 1
+    drifts = [e["value"] for e in events if e["kind"] == "belief" and e["fact"] == "map.drift"]
+    assert max(drifts) <= 0.1 + 0.02          # one ping's travel past the limit at most

@@ -215,7 +215,10 @@ class ActionContext:
         self._interp.believe(fact, value, source, at)
 
     def forget(self, fact: Any) -> None:
-        """Stop believing anything about `fact`."""
+        """Stop believing anything about `fact` (not a derived one: its belief rules decide)."""
+        if (fact[0] if type(fact) is tuple else fact) in self._interp.compiled.derived_keys:
+            raise RuntimeModelError(f"agent {self.agent}: {fact!r} is a derived belief (its belief "
+                                    "rules give it); a primitive action cannot forget it")
         self._interp.forget(fact)
 
     def emit(self, kind: str, **fields: Any) -> None:
