@@ -299,10 +299,12 @@ def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
     state = STATE_OF[maneuver]
     symbol = ctx.belief("input", 0)
     safe = [m for m in MANEUVERS if ctx.belief(m) == "safe"]
+    asked = ctx.belief("mapper.query") == "needed"          # this sample's, before the state moves
     _set(ctx, "current.maneuver", maneuver)
     _track_mapper(ctx, env)
     env.samples_log.append({"t": ctx.now, "percept": env.percept, "answer": env.answer, "state": state,
-                            "symbol": int(symbol), "safe": safe})
+                            "symbol": int(symbol), "safe": safe, "reference": _ref(ctx, "reference"),
+                            "asked": asked})
     if state != previous:
         env.state = state
         env.states.append((ctx.now, state))

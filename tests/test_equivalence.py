@@ -64,14 +64,16 @@ def compare(result) -> tuple[list[dict], list[dict]]:
 
     def ask_mapper(origin):
         if current["answer"] is None:
-            raise _Asked(f"the reference pilot asks the mapper at {origin}; the AOP pilot did not ask")
+            raise _Asked(f"the reference pilot asks the mapper at {origin}; the AOP pilot's query "
+                         "went unanswered" if current["asked"] else
+                         f"the reference pilot asks the mapper at {origin}; the AOP pilot did not ask")
         return current["answer"]
 
     reference = CooperativePilot(laws.params, laws.layout, ask_mapper, law=laws.law, platform=laws.platform,
                                  speed=laws.speed)
     differences = []
     for i, s in enumerate(samples):
-        current["answer"] = s["answer"]
+        current["answer"], current["asked"] = s["answer"], s["asked"]
         before = reference.state
         try:
             out = reference.step(s["percept"])
@@ -86,15 +88,17 @@ def compare(result) -> tuple[list[dict], list[dict]]:
                 x=round(float(p.x), 2), z=round(float(p.z), 2), ranges=[round(float(r), 2) for r in p.ranges],
                 echo=[bool(e) for e in p.echo], mapper=None if s["answer"] is None else
                 (s["answer"].found, s["answer"].free_over)))
-            if s["state"] in ("q0", "q1", "q2", "q3"):       # follow the AOP pilot to compare on
-                reference.state = s["state"]
+            # follow the AOP pilot (its state and reference point) to compare the next samples
+            reference.state = s["state"] if s["state"] in ("q0", "q1", "q2", "q3") else "q0"
+            reference.reference = s["reference"] if reference.state != "q0" else None
     return samples, differences
 
 
 def explained(difference: dict, result) -> bool:
-    """A difference docs/guidance.md explains: a state only the AOP pilot has, or a sample while the
-    AOP pilot believed the mapper unavailable (the degraded mode)."""
-    if difference["aop"] in AOP_ONLY_STATES:
+    """A difference docs/guidance.md explains: a state only the AOP pilot has, a sample whose query
+    the mapper left unanswered, or a sample while the AOP pilot believed the mapper unavailable (the
+    degraded mode)."""
+    if difference["aop"] in AOP_ONLY_STATES or difference["why"].endswith("went unanswered"):
         return True
     env = result.built.pilot
     t = difference["t"]
@@ -115,7 +119,7 @@ def test_docs_explain_the_differences():
     text = (ROOT / "docs" / "guidance.md").read_text(encoding="utf-8")
     section = re.search(r"## Where the AOP pilot and the reference pilot differ\n(.*?)(\n## |\Z)", text, re.S)
     assert section, "docs/guidance.md has no section explaining the differences"
-    for word in ("emerge", "cruise.at.constant.depth", "unavailable"):
+    for word in ("emerge", "cruise.at.constant.depth", "unavailable", "unanswered"):
         assert word in section.group(1)
 
 
@@ -182,3 +186,14 @@ def test_a_wrong_decision_is_detected():
         samples[changed]["state"] = saved
     assert [d["i"] for d in differences][:1] == [changed]
     assert differences[0]["reference"] == saved and "ranges" in differences[0]
+
+
+@pytest.mark.parametrize("name, faults", [("sim-steep-cooperative", ("kill:mapper@10",)),
+                                          ("sim-steep-cooperative", ("sonar:30:stuck@30",))])
+def test_faulty_runs_differ_only_where_docs_explain(name, faults):
+    """With the mapper dead the AOP pilot degrades, with a frozen beam it emerges: the samples that
+    differ from the reference pilot are those, and every other sample agrees."""
+    result = aop_run(name, 60.0, None, faults)
+    _, differences = compare(result)
+    assert differences, "the fault changed nothing: the check is vacuous"
+    assert all(explained(d, result) for d in differences)
