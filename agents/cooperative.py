@@ -27,51 +27,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
 
-import numpy as np
 
 from aop.plants.grid import WindowSearchResult
 
 from .automaton import (ATTENTION, FIG7, NO_INPUT, SURVEY, TERRAIN_FOLLOWING,
                         FAR_OBSTACLE, NEAR_OBSTACLE, CLEAR, PASSED_REFERENCE, Percepts, input_symbol)
-from .guidance import (Fan, GuidanceParams, LawOutput, Percept, angle_of_attack, carriage_speed,
-                       first_version, los_pitch, los_target, pitch_command, pursuit, survey_beam_deg)
+from .guidance import (BeamLayout, GuidanceParams, LawOutput, Percept, PilotLaws, Platform,  # noqa: F401
+                       TerrainLaw, survey_beam_deg)
 
-Platform = Literal["vehicle", "carriage"]
-TerrainLaw = Literal["tf1", "pursuit"]
 AskMapper = Callable[[tuple[float, float]], WindowSearchResult]
-
-
-@dataclass(frozen=True)
-class BeamLayout:
-    """Which transducer plays which role, from their nominal body angles (degrees).
-
-    down: the beam at 0° (R1); forward: the beam at 90° (R4, possibly steerable); middle: the beams
-    strictly between, in increasing angle (R2, R3; the tank's 45°). Beams outside [0°, 90°] (the
-    tank's upward sounder) are not used by the laws.
-    """
-
-    down: int
-    forward: int
-    middle: tuple[int, ...]
-    nominal_deg: tuple[float, ...]
-
-    @classmethod
-    def from_angles(cls, angles_deg) -> "BeamLayout":
-        """The layout of transducers mounted at `angles_deg`; needs a 0° and a 90° beam."""
-        angles = [float(a) for a in angles_deg]
-        try:
-            down, forward = angles.index(0.0), angles.index(90.0)
-        except ValueError:
-            raise ValueError("the laws need a downward (0°) and a forward (90°) beam") from None
-        middle = tuple(sorted((i for i, a in enumerate(angles) if 0.0 < a < 90.0), key=angles.__getitem__))
-        return cls(down, forward, middle, tuple(angles))
-
-    @property
-    def fan_indices(self) -> tuple[int, ...]:
-        """Indices in fan order: down, middle…, forward."""
-        return (self.down, *self.middle, self.forward)
 
 
 @dataclass(frozen=True)
@@ -100,69 +65,7 @@ class PilotOutput:
     beam_command_deg: float | None = None
 
 
-class _PilotBase:
-    """What every pilot shares: the beam layout, the platform, the terrain-following law."""
-
-    def __init__(self, params: GuidanceParams, layout: BeamLayout, law: TerrainLaw,
-                 platform: Platform, speed: float) -> None:
-        if law not in ("tf1", "pursuit") or platform not in ("vehicle", "carriage"):
-            raise ValueError("law must be 'tf1' or 'pursuit', platform 'vehicle' or 'carriage'")
-        if not speed > 0:
-            raise ValueError("the forward speed must be positive")
-        self.params, self.layout, self.law, self.platform, self.speed = params, layout, law, platform, speed
-
-    def fan(self, percept: Percept) -> Fan:
-        """The law's fan (down, middle…, forward) at the nominal angles, edge-corrected (GuidanceParams)."""
-        order = list(self.layout.fan_indices)
-        angles = self.params.effective_angles(np.radians([self.layout.nominal_deg[i] for i in order]))
-        return Fan(np.asarray(percept.ranges, float)[order], angles,
-                   bool(np.asarray(percept.echo)[self.layout.forward]) and self.forward_looking(percept))
-
-    def forward_looking(self, percept: Percept) -> bool:
-        """The forward beam is at its nominal angle (within 1°): it sees obstacles ahead."""
-        actual = float(np.asarray(percept.angles_deg)[self.layout.forward])
-        return abs(actual - self.layout.nominal_deg[self.layout.forward]) <= 1.0
-
-    def terrain_following(self, percept: Percept) -> tuple[float, LawOutput]:
-        """(absolute command angle, law output) of the terrain-following law (eq. 3)."""
-        fan = self.fan(percept)
-        if self.law == "tf1":
-            out = first_version(fan, self.params)
-        else:
-            # The carriage commands its velocity directly and does not pitch: no angle of attack.
-            alpha = (angle_of_attack(percept.depth_rate, self.speed, percept.theta)
-                     if self.platform == "vehicle" else 0.0)
-            out = pursuit(fan, self.params, alpha)
-        theta = percept.theta if self.platform == "vehicle" else 0.0
-        return pitch_command(theta, out.delta, self.params), out
-
-    def los(self, percept: Percept, point: tuple[float, float]) -> tuple[float, tuple[float, float]]:
-        """(bounded LOS command, LOS target) toward `point` less the margin z0 (eq. 9, §4.3)."""
-        target = los_target(point[0], point[1], self.params.z0)
-        angle = self.params.trim_pitch + los_pitch(percept.x, percept.z, *target)
-        return self.bound(angle), target
-
-    def bound(self, angle: float) -> float:
-        """The command within ±pitch_limit."""
-        return float(min(self.params.pitch_limit, max(-self.params.pitch_limit, angle)))
-
-    def speed_for(self, angle: float) -> float | None:
-        """The carriage's transversal speed for a path angle (None for the vehicle)."""
-        if self.platform == "vehicle":
-            return None
-        return carriage_speed(angle, self.speed, self.params.max_speed)
-
-    def forward_point(self, percept: Percept) -> tuple[float, float] | None:
-        """World (x, z) of the forward echo, or None when the forward beam has none."""
-        i = self.layout.forward
-        if not bool(np.asarray(percept.echo)[i]):
-            return None
-        a = math.radians(float(np.asarray(percept.angles_deg)[i])) + percept.theta
-        r = float(np.asarray(percept.ranges)[i])
-        return percept.x + r * math.sin(a), percept.z + r * math.cos(a)
-
-
-class TerrainFollowingPilot(_PilotBase):
+class TerrainFollowingPilot(PilotLaws):
     """The pure terrain followers: §4.1's first version ("tf1") or §4.2's pursuit ("pursuit").
 
     Always in q0 (no mapper, no states); the forward override of eq. 5 is part of the laws.
@@ -179,7 +82,7 @@ class TerrainFollowingPilot(_PilotBase):
         return PilotOutput(self.state, self.state, NO_INPUT, angle, self.speed_for(angle), out)
 
 
-class CooperativePilot(_PilotBase):
+class CooperativePilot(PilotLaws):
     """§4.3's cooperative guidance: the Fig. 7 automaton, the laws and the mapper (module doc).
 
     `ask_mapper(origin)` is the window search from `origin` (x, z); `steerable` says whether the
