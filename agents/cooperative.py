@@ -28,7 +28,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-
 from aop.plants.grid import WindowSearchResult
 
 from .automaton import (ATTENTION, FIG7, NO_INPUT, SURVEY, TERRAIN_FOLLOWING,
