@@ -1,6 +1,6 @@
 """`aop run SCENARIO` (and `aop-run`): run a scenario, print a short summary, write outputs.
 
-    aop run SCENARIO [--terrain CSV] [--seed N] [--duration S|course] [--set KEY=VALUE]...
+    aop run SCENARIO [--terrain CSV|corpus:NAME] [--seed N] [--duration S|course] [--set KEY=VALUE]...
                      [--fault SPEC]... [--trace OUT.jsonl] [--summary OUT.json] [--rerun OUT.rrd [--spawn]]
                      [--no-progress]
     aop run --list
@@ -66,7 +66,8 @@ def register(subparsers) -> None:
     parser.add_argument("scenario", nargs="?", metavar="SCENARIO",
                         help="a scenario .toml file, or a bundled name (see --list)")
     parser.add_argument("--list", action="store_true", help="print the bundled scenario names and exit")
-    parser.add_argument("--terrain", metavar="CSV", help="replace the terrain by a CSV file (header x,depth)")
+    parser.add_argument("--terrain", metavar="CSV", help="replace the terrain by a CSV file (header x,depth) "
+                                                         "or a corpus profile, corpus:NAME (aop terrain corpus)")
     parser.add_argument("--seed", type=_seed, metavar="N", help="root seed (non-negative integer)")
     parser.add_argument("--duration", type=_duration, metavar="S", help="simulated seconds to run, or 'course': "
                              "until the plant has passed the terrain's end (docs/scenarios.md)")
@@ -121,8 +122,7 @@ def run_command(args: argparse.Namespace) -> int:
             problems.append(error.render())
     if args.scenario is None:
         problems.append("error: give a SCENARIO (a .toml file or a bundled name; see 'aop run --list')")
-    if args.terrain is not None and not Path(args.terrain).is_file():
-        problems.append(f"error: --terrain {args.terrain}: no such file")
+    terrain_path = _terrain_path(args.terrain, problems) if args.terrain is not None else None
     problems.extend(_output_problems(args))
     settings = _settings(args, problems)
     if problems:
@@ -134,13 +134,35 @@ def run_command(args: argparse.Namespace) -> int:
             overrides["seed"] = args.seed
         if args.duration is not None:
             overrides["duration_s"] = args.duration
-        if args.terrain is not None:
-            overrides["terrain.csv"] = str(Path(args.terrain).absolute())
+        if terrain_path is not None:
+            overrides["terrain.csv"] = str(terrain_path.absolute())
         if overrides:
             scenario = scenario.with_overrides(overrides)
     except ScenarioError as error:
         return report_errors([p.render() for p in error.problems])
     return _run(scenario, args, (InputError, DiagnosticError, RunInputError, ScenarioError, FaultSpecError))
+
+
+def _terrain_path(terrain: str, problems: list[str]) -> Path | None:
+    """The file `--terrain` names: a CSV path, or `corpus:SCALE/KIND-SEED`, one profile of the
+    bundled corpus (a pattern naming several is an error: a run flies one terrain)."""
+    from aop.scenario import corpus
+
+    if corpus.is_reference(terrain):
+        try:
+            found = corpus.expand(terrain)
+        except corpus.CorpusError as error:
+            problems.append(f"error: --terrain: {error}")
+            return None
+        if len(found) != 1:
+            problems.append(f"error: --terrain {terrain}: names {len(found)} corpus profiles; a run flies one "
+                            f"(e.g. {found[0]}); aop sweep takes several")
+            return None
+        return corpus.resolve(found[0])
+    if not Path(terrain).is_file():
+        problems.append(f"error: --terrain {terrain}: no such file")
+        return None
+    return Path(terrain)
 
 
 # The keys that have their own flag: a --set of one of them too would be ambiguous.

@@ -29,6 +29,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from aop.plants import terrain as terrain_models
+from aop.plants import terrain_kinds
 from aop.plants.autopilot import AutopilotGains, PitchAutopilot
 from aop.plants.carriage import Carriage, CarriageParams, EncoderNoise, WheelEncoders
 from aop.plants.errors import InputError
@@ -39,7 +40,7 @@ from aop.plants.vehicle import Vehicle, VehicleParams, VehicleState
 from aop.runtime.bindings import registry_of
 from aop.runtime.errors import RuntimeModelError
 from aop.runtime.topology import Network
-from aop.scenario.schema import Scenario
+from aop.scenario.schema import CLASSIC_GENERATORS, Scenario, kind_params
 
 SEED_STREAMS = ("terrain", "sonar", "navigation", "agents", "schedule", "faults")
 """The consumers of the scenario seed, in the order `SeedSequence(seed).spawn` hands out children.
@@ -103,6 +104,16 @@ def make_terrain(scenario: Scenario, seed: np.random.SeedSequence) -> Terrain:
     kind, depth = ceiling_of(scenario)
     if section.csv is not None:
         return Terrain.from_csv(section.csv).with_ceiling(depth, solid=kind == "solid")
+    if section.generator not in CLASSIC_GENERATORS:
+        # A registry kind draws from an integer seed (`aop terrain make KIND --seed N` gives the same
+        # bed): terrain.seed, or one drawn from the scenario's terrain stream.
+        terrain_seed = section.seed if section.seed is not None else int(seed.generate_state(1)[0])
+        try:
+            generated = terrain_kinds.make(str(section.generator), terrain_seed,
+                                           **kind_params(str(section.generator), section.params))
+        except terrain_kinds.TerrainKindError as error:
+            raise _problem(scenario, ("terrain", "params"), "; ".join(error.problems)) from None
+        return generated.with_ceiling(depth, solid=kind == "solid")
     generator = getattr(terrain_models, str(section.generator))
     rng = np.random.default_rng(section.seed if section.seed is not None else seed)
     try:

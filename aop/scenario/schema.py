@@ -28,8 +28,15 @@ from aop.scenario.toml_locate import KeyPath, line_deeper_than, locate_keys, tom
 from aop.scenario.validation import (INVALID, OVERRIDE_SOURCE, Builder, Param, Problem, ScenarioError,
                                      internal, option, toml_type_name)
 
+from aop.plants import terrain_kinds
+
 PlantKind = Literal["vehicle", "carriage"]
-TerrainGenerator = Literal["smooth", "steep", "tank"]
+CLASSIC_GENERATORS = ("smooth", "steep", "tank")
+"""The generators of plants.terrain, called with the scenario's Generator; `tank` keeps its plates as
+obstacle polygons. Every other name is a kind of the registry (plants.terrain_kinds)."""
+# The generators a scenario may name: the classic three and every registered terrain kind (built at
+# import from the registry, so a new kind needs no edit here).
+TerrainGenerator = Literal[tuple(sorted({*CLASSIC_GENERATORS, *terrain_kinds.names()}))]  # type: ignore[valid-type]
 SonarConfig = Literal["sim", "tank1", "tank2", "tank3"]
 GuidanceMode = Literal["tf1", "pursuit", "cooperative"]
 MapperMode = Literal["ideal", "logodds"]
@@ -159,6 +166,45 @@ class TerrainSection:
                 yield ("params",), "generator parameters do not apply to a terrain read from terrain.csv"
             if values.get("seed") is not None:
                 yield ("seed",), "a seed does not apply to a terrain read from terrain.csv"
+        if isinstance(generator, str) and generator not in CLASSIC_GENERATORS:
+            yield from _kind_param_problems(generator, values.get("params") or {})
+
+
+def kind_params(kind: str, params: Mapping[str, Param]) -> dict[str, object]:
+    """A terrain kind's parameters as the registry takes them: a range given as the text `"MIN,MAX"`
+    (TOML params hold scalars only; the form `aop terrain make --set` takes) becomes a pair, a
+    number given for an integer or float parameter is kept. Raises TerrainKindError."""
+    spec = terrain_kinds.get(kind)
+    out: dict[str, object] = {}
+    for name, value in params.items():
+        param = spec.param(name)
+        out[name] = terrain_kinds.parse_value(param, value) if isinstance(value, str) else value
+    return out
+
+
+def _kind_param_problems(kind: str, params: Mapping[str, Param]) -> Iterable[tuple[KeyPath, str]]:
+    """The registry's checks of a kind's parameters: each parameter's type and bounds at its own key,
+    then the checks across parameters (room for z0, vertex count) at `terrain.params`."""
+    spec = terrain_kinds.get(kind)
+    good: dict[str, object] = {}
+    for name, value in params.items():
+        try:
+            value = kind_params(kind, {name: value})[name]
+        except terrain_kinds.TerrainKindError as error:
+            for problem in error.problems:
+                yield ("params", name), problem
+            continue
+        _, problems = spec.param(name).check(kind, value)
+        for problem in problems:
+            yield ("params", name), problem
+        if not problems:
+            good[name] = value
+    if len(good) == len(params):
+        try:
+            spec.resolve(good)
+        except terrain_kinds.TerrainKindError as error:
+            for problem in error.problems:
+                yield ("params",), problem
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -426,6 +472,8 @@ def _terrain_points(terrain: TerrainSection) -> float:
 
     from aop.plants import terrain as models
 
+    if terrain.generator not in CLASSIC_GENERATORS:   # a registry kind checks its own vertex count
+        return 0.0
     generator = getattr(models, str(terrain.generator), None)
     if generator is None:
         return 0.0
@@ -439,6 +487,40 @@ def _terrain_points(terrain: TerrainSection) -> float:
     if isinstance(wavelength, int | float) and not isinstance(wavelength, bool) and wavelength > 0:
         points += 8 * length / wavelength
     return points
+
+
+_SCALE_OF_PLANT = {"vehicle": "vehicle", "carriage": "tank"}
+
+
+def terrain_scale(terrain: TerrainSection) -> str | None:
+    """The scale a terrain is made for, "vehicle" or "tank", when it is known: a generator's (the
+    registry's kinds; smooth and steep are vehicle beds, tank the section-7 layout) or a CSV file's
+    of the bundled corpus (its `vehicle/` or `tank/` folder). None for any other CSV file."""
+    if terrain.generator is not None:
+        return terrain_kinds.get(str(terrain.generator)).scale
+    if terrain.csv is None:
+        return None
+    from aop.scenario import corpus
+
+    try:
+        relative = Path(terrain.csv).resolve().relative_to(corpus.folder().resolve())
+    except ValueError:
+        return None
+    return relative.parts[0] if len(relative.parts) == 2 and relative.parts[0] in corpus.SCALES else None
+
+
+def _scale_problems(plant: object, terrain: object) -> Iterable[tuple[KeyPath, str]]:
+    """A vehicle over a tank-scale terrain, or the carriage over a vehicle-scale one, is refused: the
+    depths, lengths and slopes of one make no sense for the other's speed, z0 and sonar."""
+    if not isinstance(plant, PlantSection) or not isinstance(terrain, TerrainSection):
+        return
+    scale, wanted = terrain_scale(terrain), _SCALE_OF_PLANT[plant.kind]
+    if scale is not None and scale != wanted:
+        what = (f"the generator {terrain.generator!r}" if terrain.generator is not None
+                else f"the corpus profile {Path(terrain.csv).parent.name}/{Path(terrain.csv).stem}")
+        key = ("terrain", "generator") if terrain.generator is not None else ("terrain", "csv")
+        yield key, (f"{what} is a {scale}-scale terrain, but the plant is the {plant.kind}: give a "
+                    f"{wanted}-scale terrain (aop terrain kinds; corpus:{wanted}/...)")
 
 
 def _limit_problems(values: Mapping[str, object]) -> Iterable[tuple[KeyPath, str]]:
@@ -516,6 +598,7 @@ class Scenario:
             yield ("name",), "must not be empty"
         yield from _placement_problems(values.get("network"), values.get("agents"), values.get("plant"))
         yield from _limit_problems(values)
+        yield from _scale_problems(values.get("plant"), values.get("terrain"))
         guidance, sonar, agents = values.get("guidance"), values.get("sonar"), values.get("agents")
         if guidance is not None and sonar is not None:
             for key in ("limit_survey_m", "limit_collision_m"):
