@@ -9,7 +9,7 @@ The sweeps (GROUPS below) are plans of the sweep library (`aop.sweep.plan`): the
 over noise seeds 0-19 on their own terrains, and tf1 / pursuit / cooperative and the eight tank tests
 over profiles of the terrain corpus, whole courses (`duration_s = "course"`). Each run's row is the
 sweep's row (`aop.sweep.results.ok_row`) plus three measures read from the run's true path that the
-summary does not hold (`deepest_m`, `plate_clearance_m`, `valley_depth_m`, below). The rows go to
+summary does not hold (`shallowest_m`, `deepest_m`, `plate_clearance_m`, `valley_depth_m`, below). The rows go to
 docs/data/experiments.csv; the claims (CLAIMS) are predicates over the rows of one seed on one
 terrain, and their rates are rendered between `<!-- generated:NAME -->` and `<!-- end:NAME -->` in
 docs/experiments.md. Runs are deterministic per seed, so the CSV is the same on every machine; the
@@ -78,7 +78,7 @@ SUMMARY_COLUMNS = ["sim_time_s", "distance_m", "collided", "collision_time_s", "
                    "max_pitch_deg", "surfaced", "surface_time_s", "course_fraction",
                    "state_time_s.q0", "state_time_s.q1", "state_time_s.q2", "state_time_s.q3",
                    "trace_sha256"]
-PATH_COLUMNS = ["deepest_m", "plate_clearance_m", "valley_depth_m", "valley_threshold_m"]
+PATH_COLUMNS = ["shallowest_m", "deepest_m", "plate_clearance_m", "valley_depth_m", "valley_threshold_m"]
 COLUMNS = ID_COLUMNS + SUMMARY_COLUMNS + PATH_COLUMNS
 _BOOL = {"collided", "surfaced"}
 _INT = {"seed", "pitch_reversals"}
@@ -160,7 +160,7 @@ def _timed(job: tuple[str, Any]) -> tuple[dict[str, Any], float]:
         terrain, traj = result.built.world.terrain, result.trajectory
         x, z = traj["x"], traj["z"]
         valley = valley_entry_depth(terrain, x, z, scenario.guidance.z0_m)
-        extra = {"deepest_m": float(z.max()), "plate_clearance_m": closest_to_plate(terrain, x, z),
+        extra = {"shallowest_m": float(z.min()), "deepest_m": float(z.max()), "plate_clearance_m": closest_to_plate(terrain, x, z),
                  "valley_depth_m": None if valley is None else valley[0],
                  "valley_threshold_m": None if valley is None else valley[1]}
     row = {**row, "group": group, **extra}
@@ -282,8 +282,10 @@ class Claim:
 
     `check` returns the outcomes of one unit; the claim's rate in a group is the fraction of true
     outcomes among the applicable ones. `expect` says what the tests hold it to: "holds" (every
-    outcome true), "bar" (the rate must not fall below `bars[group]`, today's measurement) or
-    "xfail" (not reproduced; the tests mark it a strict expected failure, `reason` says why).
+    outcome true; the default), "bar" (at least `bars[group]` true outcomes over the full plan and
+    `fast_bars[group]` over the default test run's subset, seeds 0-1: today's measurements, which
+    must not get worse) or "xfail" (not reproduced; the tests state it as holding on every outcome
+    and mark that a strict expected failure; `reason` says why).
     """
 
     key: str
@@ -293,7 +295,8 @@ class Claim:
     groups: Sequence[str]
     check: Check
     expect: Mapping[str, str] = field(default_factory=dict)    # group -> holds | bar | xfail
-    bars: Mapping[str, float] = field(default_factory=dict)    # group -> lowest rate allowed
+    bars: Mapping[str, int] = field(default_factory=dict)      # group -> fewest true outcomes allowed
+    fast_bars: Mapping[str, int] = field(default_factory=dict)  # the same on seeds 0-1 (sim, tank)
     reason: str = ""
 
 
@@ -465,8 +468,7 @@ def render_claims(rows: Sequence[Mapping[str, Any]], scale: str) -> str:
                 continue
             k, n = rate(claim, g, rows)
             expect = claim.expect.get(g, "")
-            note = {"holds": "", "bar": f" (bar ≥ {claim.bars[g]:.2f})" if g in claim.bars else " (bar)",
-                    "xfail": " (xfail)"}.get(expect, "")
+            note = {"bar": f" (bar ≥ {claim.bars.get(g, '?')})", "xfail": " (xfail)"}.get(expect, "")
             cells.append(f"**{k}/{n}**{note}" if n else "–")
         lines.append(f"| {claim.paper} | {claim.section} | {claim.criterion} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
