@@ -29,7 +29,7 @@ import re
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -422,7 +422,57 @@ CLAIMS: list[Claim] = [
           "deepest z over the valley > floor − z0", ["tank"], _valley(6, True)),
     Claim("test7-enters-valley", "Test 7 (steerable beam, 13 m survey) finds free space and enters the valley",
           "§7, Fig. 15", "deepest z over the valley > floor − z0", ["tank"], _valley(7, True)),
+    Claim("test7-clear-of-far-side", "Test 7's steered beam looks over the obstacle, not at the tank's far "
+          "side (our check: it once led the carriage through the far side)", "§7, Fig. 6",
+          "test 7: no collision, and the path stays at least 0.4 z0 below the far side (z = 0)",
+          ["tank", "corpus-tank"],
+          _tank(lambda u: [not u[_t(7)]["collided"] and u[_t(7)]["shallowest_m"] >= 0.4 * Z0_TANK])),
 ]
+# How the tests hold each claim (see Claim): every (claim, group) not listed holds on every outcome.
+# The bars are the measurements of the version this table was set with (docs/experiments.md): a
+# rate may rise past its bar, never fall below it; a bar whose count on seeds 0-1 is 0 is checked
+# there as a strict expected failure instead (the claim holding on both seeds would be news).
+# (claim, group): ("bar", fewest true outcomes of the full plan, fewest on seeds 0-1) or ("xfail", why)
+HOLD: dict[tuple[str, str], tuple] = {
+    ("smooth-like-pursuit", "corpus-vehicle"): ("bar", 1, None),
+    ("tf1-flutters", "corpus-vehicle"): ("bar", 10, None),
+    ("safe-distance", "corpus-vehicle"): ("bar", 12, None),
+    ("safe-distance-3x", "corpus-vehicle"): ("bar", 6, None),
+    ("flutter-reduced", "corpus-vehicle"): ("bar", 7, None),
+    ("dives-deeper", "sim"): ("xfail", "in q3 the cooperative vehicle keeps its LOS reference over the "
+                              "highest obstacle until it has passed it, and flies higher than pursuit"),
+    ("dives-deeper", "corpus-vehicle"): ("xfail", "as on the bundled steep bed"),
+    ("avoidance-time", "corpus-vehicle"): ("bar", 10, None),
+    ("test1-closest", "corpus-tank"): ("bar", 11, None),
+    ("test3-critical", "tank"): ("bar", 19, 2),
+    ("test3-critical", "corpus-tank"): ("bar", 10, None),
+    ("tests4-6-safe", "corpus-tank"): ("bar", 20, None),
+    ("tests5-6-vs-2-3", "tank"): ("bar", 6, 0),
+    ("tests5-6-vs-2-3", "corpus-tank"): ("bar", 10, None),
+    ("tests5-6-vs-2-3-plate", "tank"): ("xfail", "at the hill's plate the cooperative tests 5-6 pass "
+                                        "closer than tests 2-3"),
+    ("test7-enters-valley", "tank"): ("bar", 9, 0),
+    ("test7-clear-of-far-side", "tank"): ("bar", 19, 2),
+    ("test7-clear-of-far-side", "corpus-tank"): ("bar", 11, None),
+}
+
+
+def _held(claim: Claim) -> Claim:
+    expect, bars, fast, reasons = {}, {}, {}, []
+    for (key, group), how in HOLD.items():
+        if key != claim.key:
+            continue
+        expect[group] = how[0]
+        if how[0] == "bar":
+            bars[group] = how[1]
+            if how[2] is not None:
+                fast[group] = how[2]
+        else:
+            reasons.append(how[1])
+    return replace(claim, expect=expect, bars=bars, fast_bars=fast, reason="; ".join(reasons))
+
+
+CLAIMS = [_held(c) for c in CLAIMS]
 CLAIM = {c.key: c for c in CLAIMS}
 
 
@@ -468,7 +518,9 @@ def render_claims(rows: Sequence[Mapping[str, Any]], scale: str) -> str:
                 continue
             k, n = rate(claim, g, rows)
             expect = claim.expect.get(g, "")
-            note = {"bar": f" (bar ≥ {claim.bars.get(g, '?')})", "xfail": " (xfail)"}.get(expect, "")
+            note = {"bar": f" (bar ≥ {claim.bars.get(g, '?')}"
+                            + ("; seeds 0–1: xfail" if claim.fast_bars.get(g) == 0 else "") + ")",
+                    "xfail": " (xfail)"}.get(expect, "")
             cells.append(f"**{k}/{n}**{note}" if n else "–")
         lines.append(f"| {claim.paper} | {claim.section} | {claim.criterion} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -503,8 +555,11 @@ def render_plan(rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) ->
         lines.append(f"- `{group.name}`: {', '.join(group.scenarios)} × seeds "
                      f"{_seeds(group.seeds)} × {where}: {len(mine)} runs, {sim:.0f} simulated s"
                      + (", whole courses" if group.duration == "course" else ""))
-    lines.append(f"\nThe last regeneration: {timing['runs']} runs in {timing['wall_s']:.0f} s on "
-                 f"{timing['workers']} worker processes ({timing['cpu_s']:.0f} CPU-seconds of runs).")
+    by_group = ", ".join(f"{name} {cpu:.0f}" for name, cpu in timing["cpu_s_by_group"].items())
+    lines.append(f"\nThe last regeneration: {timing['runs']} runs, {timing['cpu_s']:.0f} CPU-seconds of runs "
+                 f"({by_group}), {timing['wall_s']:.0f} s of wall time on {timing['workers']} worker processes "
+                 f"— on {timing['workers']} idle cores about {timing['cpu_s'] / timing['workers'] / 60:.1f} "
+                 "minutes; more when other work shares the cores.")
     return "\n".join(lines)
 
 

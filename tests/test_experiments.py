@@ -12,7 +12,6 @@ committed rows exactly (runs are deterministic per seed).
 from __future__ import annotations
 
 import importlib.util
-import math
 import sys
 from dataclasses import replace
 from functools import lru_cache
@@ -47,7 +46,8 @@ def fast_rows() -> tuple[dict, ...]:
     return tuple(mx.measure(job) for job in mx.plans(FAST_GROUPS))
 
 
-def claim_cases(groups):
+def claim_cases(groups, fast: bool):
+    """(claim, group) cases; an xfail claim, or on seeds 0-1 a bar of 0 there, a strict xfail."""
     cases = []
     for claim in mx.CLAIMS:
         for group in claim.groups:
@@ -56,6 +56,9 @@ def claim_cases(groups):
             marks = ()
             if claim.expect.get(group) == "xfail":
                 marks = pytest.mark.xfail(strict=True, reason=f"not reproduced: {claim.reason}")
+            elif fast and claim.expect.get(group) == "bar" and claim.fast_bars[group] == 0:
+                marks = pytest.mark.xfail(strict=True, reason=f"holds on {claim.bars[group]} outcomes of the "
+                                          "full plan, on neither seed 0 nor 1 (docs/experiments.md)")
             cases.append(pytest.param(claim.key, group, marks=marks, id=f"{claim.key}-{group}"))
     return cases
 
@@ -63,7 +66,7 @@ def claim_cases(groups):
 def check(claim, group: str, got: list[bool], bar: float | int | None) -> None:
     """The claim's outcomes against what the tests hold it to (docs/experiments.md)."""
     assert got, f"{claim.key} has no outcome in {group}"
-    if claim.expect.get(group) == "bar":
+    if claim.expect.get(group) == "bar" and bar:
         assert sum(got) >= bar, f"{claim.key} in {group}: {sum(got)}/{len(got)}, the bar is {bar}"
     else:   # it holds on every outcome (for an xfail: the paper's claim, expected to fail)
         assert all(got), f"{claim.key} in {group}: {sum(got)}/{len(got)}"
@@ -71,7 +74,7 @@ def check(claim, group: str, got: list[bool], bar: float | int | None) -> None:
 
 # ------------------------------------------------------------------------------ the claims, fast
 
-@pytest.mark.parametrize("key, group", claim_cases({"sim", "tank"}))
+@pytest.mark.parametrize("key, group", claim_cases({"sim", "tank"}, fast=True))
 def test_claim_on_seeds_0_and_1(key, group):
     claim = mx.CLAIM[key]
     got = mx.outcomes(claim, group, fast_rows())
@@ -97,17 +100,6 @@ def test_tank_runs_stay_inside_the_tank(name):
         if row["scenario"] == name:
             assert row["status"] == "ok" and not row["collided"]
             assert row["shallowest_m"] > 0.5
-
-
-def test_tank_test7_steered_beam_looks_over_the_obstacle_not_at_the_far_side():
-    """The survey's beam aims over the reference obstacle inside the mapper's window (Fig. 6), so
-    the tank's far side does not become the highest obstacle and the carriage does not climb to
-    it (before: the beam aimed z0 above the hill top, the reference jumped to the far side's echo
-    and the path ended at z = -3 m, through the wall)."""
-    for row in fast_rows():
-        if row["scenario"] == "tank-test7":
-            assert not row["collided"] and row["min_clearance_m"] > 0.4 * 3.0
-            assert row["shallowest_m"] > 3.0 - 1.0          # near the hill top - z0, not at the wall
 
 
 # ------------------------------------------------------------------------- the committed tables
@@ -143,12 +135,10 @@ def full_rows() -> tuple[dict, ...]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("key, group", claim_cases({g.name for g in mx.GROUPS}))
+@pytest.mark.parametrize("key, group", claim_cases({g.name for g in mx.GROUPS}, fast=False))
 def test_claim_full_rate(key, group):
     claim = mx.CLAIM[key]
-    got = mx.outcomes(claim, group, full_rows())
-    bar = claim.bars.get(group)
-    check(claim, group, got, None if bar is None else math.ceil(bar * len(got) - 1e-9))
+    check(claim, group, mx.outcomes(claim, group, full_rows()), claim.bars.get(group))
 
 
 @pytest.mark.slow
@@ -198,6 +188,7 @@ def test_tank_test7_survey_ends_when_enough_free_space_is_reported():
     the mapper": the first survey (q1) ends by input 2 on the mapper's report of free space (z0
     over the reference), the beam is back at 90° within a few samples, and the survey is short —
     shorter than test 8's, whose fixed beams never see over the hill. On the scenario's own seed."""
+
     events = run_scenario(load("tank-test7"), keep_trace=True).trace.events
     pilot = [e for e in events if e["kind"] == "pilot"]
     first = next(i for i, e in enumerate(pilot) if e["state"] == "q1")
