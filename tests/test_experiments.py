@@ -111,6 +111,18 @@ def test_the_committed_tables_are_those_of_the_committed_rows():
     assert mx.render_doc(text, mx.read_rows(), mx.read_timing()) == text
 
 
+def test_the_sweep_example_of_docs_sweeps_is_that_of_its_committed_rows():
+    """docs/sweeps.md's example table is what `aop sweep --table` prints for docs/data/sweep-example.csv
+    (scripts/make_sweep_example.py runs the sweep and writes both)."""
+    spec = importlib.util.spec_from_file_location("make_sweep_example", ROOT / "scripts" / "make_sweep_example.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    text = example.DOC.read_text(encoding="utf-8")
+    rows, timing = example.read()
+    assert len(rows) == 12 and all(r["status"] == "ok" for r in rows)
+    assert example.render_doc(text, rows, timing) == text
+
+
 def test_the_committed_rows_are_the_plan_of_the_script():
     """One row per run of the script's plan, in its order, every run finished."""
     rows = mx.read_rows()
