@@ -131,11 +131,15 @@ def test_the_committed_rows_are_the_plan_of_the_script():
     assert all(r["status"] == "ok" for r in rows)
 
 
-def test_the_csv_reads_back_what_was_written():
-    row = fast_rows()[0]
-    assert mx.normalise(row) == {k: v for k, v in row.items()}
-    text = mx.rows_to_csv([row])
-    assert text.splitlines()[0].split(",") == mx.COLUMNS
+def test_the_csv_reads_back_what_was_written(tmp_path):
+    short = replace(mx.GROUP["tank"], scenarios=["tank-test4"], seeds=(3,))
+    (group, spec), = mx.plans([short])
+    row = mx.measure((group, replace(spec, base={"duration_s": 20.0})))
+    assert row["status"] == "ok" and row["deepest_m"] > row["shallowest_m"] > 0.0
+    path = tmp_path / "rows.csv"
+    path.write_text(mx.rows_to_csv([row]), encoding="utf-8")
+    assert path.read_text(encoding="utf-8").splitlines()[0].split(",") == mx.COLUMNS
+    assert mx.read_rows(path) == [mx.normalise(row)] == [row]
 
 
 # ------------------------------------------------------------------------------ the claims, slow
