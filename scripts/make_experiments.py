@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib
 import io
 import json
 import math
@@ -169,18 +170,23 @@ def _timed(job: tuple[str, Any]) -> tuple[dict[str, Any], float]:
 
 def run_all(jobs: Sequence[tuple[str, Any]], workers: int | None,
             progress: Callable[[int, int], None] | None = None) -> tuple[list[dict[str, Any]], list[float]]:
-    """Every job's row, in order, on a process pool started as the sweep's local executor starts it,
-    and the CPU seconds each took."""
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["aop.sweep.warm"])
-    else:
-        context = multiprocessing.get_context("spawn")
+    """Every job's row, in order, on a pool of `workers` processes, and the CPU seconds each took.
+
+    The workers are spawned (not forked: the parent may hold threads), warmed as the sweep's are
+    (`aop.sweep.warm`), and find this script's module on the path the parent gives them, so it
+    works when the module was loaded from its file (the tests) as well as run as a script. Spawned
+    rather than taken from the shared fork server, which another sweep of the same process may have
+    started with another path."""
+    folder = str(Path(__file__).resolve().parent)
+    if folder not in sys.path:
+        sys.path.append(folder)
+    context = multiprocessing.get_context("spawn")
     # Longest runs first (the whole courses), so the pool does not end on one long run.
     order = sorted(range(len(jobs)), key=lambda i: jobs[i][0].startswith("corpus"), reverse=True)
     rows: list[dict[str, Any] | None] = [None] * len(jobs)
     cpu = [0.0] * len(jobs)
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=context,
+                             initializer=importlib.import_module, initargs=("aop.sweep.warm",)) as pool:
         for done, (i, (row, seconds)) in enumerate(zip(order, pool.map(_timed, [jobs[i] for i in order]))):
             rows[i], cpu[i] = row, seconds
             if progress is not None:
