@@ -493,10 +493,13 @@ _SCALE_OF_PLANT = {"vehicle": "vehicle", "carriage": "tank"}
 
 
 def terrain_scale(terrain: TerrainSection) -> str | None:
-    """The scale a terrain is made for, "vehicle" or "tank", when it is known: a generator's (the
-    registry's kinds; smooth and steep are vehicle beds, tank the section-7 layout) or a CSV file's
-    of the bundled corpus (its `vehicle/` or `tank/` folder). None for any other CSV file."""
+    """The scale a terrain is made for, "vehicle" or "tank", when it is known: a registry kind's
+    (its room for z0 is that scale's) or a CSV file's of the bundled corpus (its `vehicle/` or
+    `tank/` folder). None for the classic generators, whose params may scale them to either plant
+    (`steep` with `length = 40`), and for any other CSV file."""
     if terrain.generator is not None:
+        if terrain.generator in CLASSIC_GENERATORS:
+            return None
         return terrain_kinds.get(str(terrain.generator)).scale
     if terrain.csv is None:
         return None
