@@ -13,10 +13,14 @@ def benchmarks(quick: bool) -> list[dict]:
     """Rows: single Vehicle.step calls per second, and vehicle-steps per second batched over 1000."""
     params = VehicleParams()
     steps = 2_000 if quick else 20_000
-    vehicle = Vehicle(params)
 
     def single() -> None:
+        # open loop the vehicle is pitch-unstable and leaves its model's envelope within seconds
+        # (VehicleDiverged), so it starts afresh every 2 s of simulated time
+        vehicle = Vehicle(params)
         for k in range(steps):
+            if k % 100 == 99:
+                vehicle = Vehicle(params)
             vehicle.step(0.02, 0.05 * np.sin(0.01 * k))
 
     single_time = best_time(single, 3)
