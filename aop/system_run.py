@@ -131,8 +131,9 @@ def _network(scenario: SystemScenario, names: list[str]) -> tuple[Network, dict[
                               "placement": placement}), placement
 
 
-def build_system(scenario: SystemScenario, trace: Any = None) -> BuiltAgentSystem:
-    """Wire `scenario` on a new kernel (with `trace`) and return it, not yet run.
+def build_system(scenario: SystemScenario, trace: Any = None, schedule: Any = None) -> BuiltAgentSystem:
+    """Wire `scenario` on a new kernel (with `trace`) and return it, not yet run. `schedule`, an
+    aop.verify.control.Controller, takes every scheduling and OR decision (docs/verification.md).
 
     Raises DiagnosticError (.aop errors), ScenarioError (a located problem of the system file),
     SystemInputError or BindingsError (bindings that cannot be loaded or matched) — all bad input.
@@ -184,15 +185,15 @@ def build_system(scenario: SystemScenario, trace: Any = None) -> BuiltAgentSyste
         raise SystemInputError(lines_out)
 
     network, placement = _network(scenario, names)
-    kernel = Kernel(network, trace=trace)
+    kernel = Kernel(network, trace=trace, schedule="fifo" if schedule is None else schedule)
     specs = []
     for agent, lines in agents:
         placed = scenario.agents.get(agent.name)
         specs.append(AgentSpec(agent, bound[agent.name][0] if agent.name in bound else None,
                                name=agent.name, period=placed.period if placed else None, lines=lines))
     try:
-        system = System(kernel, specs, externals=externals, seed=scenario.seed, choice=scenario.choice,
-                        snapshots=scenario.trace_minds)
+        system = System(kernel, specs, externals=externals, seed=scenario.seed,
+                        choice=scenario.choice if schedule is None else schedule, snapshots=scenario.trace_minds)
     except RuntimeModelError as error:
         raise SystemInputError([f"error: {error}; add it to the programs, or name it in externals = [...] "
                                 "of a system scenario"]) from None
@@ -233,11 +234,12 @@ def _spawn_bench(scenario: SystemScenario, system: System) -> None:
 def run_system(scenario: SystemScenario, *, trace_path: str | Path | None = None,
                summary_path: str | Path | None = None,
                progress: Callable[[float, float, float], None] | None = None,
-               keep_trace: bool = False) -> SystemRunResult:
+               keep_trace: bool = False, schedule: Any = None) -> SystemRunResult:
     """Run `scenario` for its duration and return the SystemRunResult; write `trace_path` and
     `summary_path` (atomically, only when the run finished). Raises the bad-input errors of
     `build_system`, OSError for an output that cannot be written, and aop.scenario.runner's
-    RunFailure (SimulationDeadlock, RunawayAgent) when the simulation fails."""
+    RunFailure (SimulationDeadlock, RunawayAgent) when the simulation fails. `schedule`: see
+    `build_system`."""
     import json
 
     outputs: list[AtomicFile] = []
@@ -251,7 +253,7 @@ def run_system(scenario: SystemScenario, *, trace_path: str | Path | None = None
         kinds = SYSTEM_TRACE_KINDS | ({"mind"} if scenario.trace_minds else set())
         trace = CountingTrace(stream=trace_file.file if trace_file else None, keep=keep_trace,
                               kinds=frozenset(kinds))
-        built = build_system(scenario, trace)
+        built = build_system(scenario, trace, schedule)
         wall_start = time.perf_counter()
         _run_kernel(built, progress, wall_start)
         wall = time.perf_counter() - wall_start

@@ -167,6 +167,9 @@ class Interpreter:
 
     def __init__(self, compiled: CompiledAgent, name: str, host: Any, costs: InterpreterCosts,
                  choice: str = "first", rng: Any = None, history_length: int = 16):
+        self._chooser = None
+        if not isinstance(choice, str):    # a decision controller (aop.verify.control) picks ORs
+            self._chooser, choice = choice.bind_or(name), "random"
         if choice not in ("first", "random"):
             raise ValueError(f"choice policy must be 'first' or 'random', not {choice!r}")
         self.compiled = compiled
@@ -750,7 +753,7 @@ class Interpreter:
                 self.note("none capable", name)
                 return False
             pick = capable[0] if name == "ELSE" or self.choice == "first" or len(capable) == 1 \
-                else capable[int(self.rng.integers(len(capable)))]
+                else capable[int((self._chooser or self.rng).integers(len(capable)))]
             return (yield from self.run_value(pick))
         if type(action) is tuple and name in ("INFORM", "REQUEST", "UNREQUEST"):
             if name == "INFORM":

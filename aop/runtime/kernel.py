@@ -230,9 +230,12 @@ class Kernel:
 
     def __init__(self, network: Network | None = None, *, schedule: str = "fifo",
                  seed: int | np.random.Generator | None = None, trace: Trace | None = None):
-        if schedule not in ("fifo", "random"):
+        if not isinstance(schedule, str):
+            # a decision controller (aop.verify.control): asked wherever "random" draws
+            self._rng, schedule = schedule.bind_kernel(self), "controlled"
+        elif schedule not in ("fifo", "random"):
             raise ValueError(f"unknown schedule {schedule!r}: use 'fifo' or 'random'")
-        if schedule == "random":
+        elif schedule == "random":
             self._rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         else:
             self._rng = None
