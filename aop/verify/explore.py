@@ -1,0 +1,204 @@
+"""The search: stateless re-execution of an agent system over its schedules, depth first.
+
+Each run builds the system afresh and runs it under a `Controller` that replays a prefix of picks
+and then takes option 0 at every new decision. After a run, every new decision's other options
+to explore (all of them, or the persistent set of aop.verify.reduction) are pushed as new prefixes
+on a stack, deepest last, so the next run branches at the deepest open choice. The kernel is
+driven one instant at a time (`run(until=next event time)`), so that properties are checked at
+every instant boundary and, with reduction, the state at the end of an instant that held a
+decision is hashed (aop.verify.statehash): a state already reached is not explored again.
+"""
+
+from __future__ import annotations
+
+import resource
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from aop.runtime import StopReason
+from aop.runtime.deadlock import find_partial_deadlock
+
+from .control import Controller, Decision
+from .monitor import Monitor, MonitorTrace, Violation
+from .properties import Property
+from .reduction import Footprints
+from .statehash import state_digest
+
+PARTIAL_DEADLOCK_INTERVAL_S = 1.0
+"""How often (virtual seconds) a run looks for processes blocked for ever on each other, as `aop run` does."""
+
+
+class _Stop(Exception):
+    """Raised from a decision to end a run at once (a violation seen at a decision)."""
+
+
+@dataclass
+class RunOutcome:
+    """One explored run: its decisions (up to where it stopped), the violation if any, whether it
+    was cut because its state had been explored before, and the virtual time it reached."""
+
+    decisions: list[Decision]
+    violation: Violation | None
+    pruned: bool
+    end_time: float
+
+
+@dataclass
+class Report:
+    """What a search found. `complete`: every schedule up to the horizon was covered (no
+    --max-runs cut). `counterexample`: the shortest violating run found (fewest decisions)."""
+
+    system: str
+    horizon_s: float
+    reduction: bool
+    runs: int = 0
+    pruned: int = 0
+    decisions: int = 0
+    max_depth: int = 0
+    states: int = 0
+    complete: bool = True
+    violations: int = 0
+    counterexample: RunOutcome | None = None
+    wall_s: float = 0.0
+    peak_rss_mb: float = 0.0
+    properties: list[str] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        cx = self.counterexample
+        return {"system": self.system, "horizon_s": self.horizon_s, "reduction": self.reduction,
+                "runs": self.runs, "pruned_runs": self.pruned, "decisions": self.decisions,
+                "max_depth": self.max_depth, "states_hashed": self.states, "complete": self.complete,
+                "violating_runs": self.violations, "wall_s": self.wall_s, "peak_rss_mb": self.peak_rss_mb,
+                "properties": self.properties,
+                "violation": None if cx is None else {"kind": cx.violation.kind, "time": cx.violation.time,
+                                                      "message": cx.violation.message,
+                                                      "decisions": len(cx.decisions)}}
+
+
+class Explorer:
+    """Explore the schedules of `scenario` (a SystemScenario) up to `until` seconds (default: its
+    duration), checking `properties` (deadlock and runaway always)."""
+
+    def __init__(self, scenario: Any, properties: list[Property] = (), *, until: float | None = None,
+                 max_runs: int | None = None, reduction: bool = True,
+                 progress: Callable[[Report], None] | None = None):
+        self.scenario = scenario
+        self.properties = list(properties)
+        self.horizon = float(until if until is not None else scenario.duration)
+        self.max_runs = max_runs
+        self.reduction = reduction
+        self.progress = progress
+        self.visited: set[str] = set()
+
+    # ----- one run ---------------------------------------------------------------------------
+    def run_once(self, prefix: list[int], *, trace_stream: Any = None, stop_on_violation: bool = True,
+                 prune: bool = True) -> RunOutcome:
+        """Run once under `prefix`; stop at the first violation (or not), prune revisited states (or not)."""
+        from aop.scenario.runner import RunFailure, _run_slice
+        from aop.system_run import SYSTEM_TRACE_KINDS, build_system
+
+        monitor = Monitor(self.properties)
+        kinds = SYSTEM_TRACE_KINDS | ({"mind"} if self.scenario.trace_minds else set())
+        trace = MonitorTrace(monitor, stream=trace_stream, kinds=frozenset(kinds))
+        controller = Controller(prefix)
+        built = build_system(self.scenario, trace, controller)
+        kernel, system = built.kernel, built.system
+        monitor.attach(system)
+        if self.reduction:
+            controller.reducer = Footprints(system).persistent_set
+
+        def at_decision(decision: Decision) -> None:
+            if monitor.check(kernel.now) is not None and stop_on_violation:
+                raise _Stop
+        controller.on_decision = at_decision
+
+        horizon = self.horizon
+        next_partial = PARTIAL_DEADLOCK_INTERVAL_S
+        hashed_upto = len(prefix)          # decisions before this were hashed by earlier runs
+        pruned = False
+        violation = None
+        try:
+            while True:
+                heap = kernel._heap
+                if not heap or heap[0][0] > horizon:
+                    result = _run_slice(kernel, horizon)
+                    if result.reason is StopReason.DEADLOCK:
+                        violation = Violation("deadlock", kernel.now, result.message)
+                    break
+                result = _run_slice(kernel, heap[0][0])
+                if result.reason is StopReason.DEADLOCK:
+                    violation = Violation("deadlock", kernel.now, result.message)
+                    break
+                if monitor.check(kernel.now) is not None and stop_on_violation:
+                    break
+                if kernel.now >= next_partial:
+                    next_partial = kernel.now + PARTIAL_DEADLOCK_INTERVAL_S
+                    partial = find_partial_deadlock(kernel)
+                    if partial is not None:
+                        violation = Violation("deadlock", kernel.now, str(partial))
+                        break
+                if prune and self.reduction and len(controller.decisions) > hashed_upto:
+                    hashed_upto = len(controller.decisions)
+                    digest = state_digest(kernel, system, monitor.state())
+                    if digest is not None:
+                        if digest in self.visited:
+                            pruned = True
+                            break
+                        self.visited.add(digest)
+        except _Stop:
+            pass
+        except RunFailure as error:
+            from aop.scenario.runner import RunawayAgent
+            kind = "runaway" if isinstance(error, RunawayAgent) else "failed"
+            violation = Violation(kind, kernel.now, str(error))
+        if violation is None and not pruned:
+            violation = monitor.check(kernel.now, force=True)
+        if violation is None:
+            violation = monitor.violation
+        return RunOutcome(controller.decisions, violation, pruned, kernel.now)
+
+    # ----- the search ------------------------------------------------------------------------
+    def explore(self) -> Report:
+        report = Report(self.scenario.name, self.horizon, self.reduction,
+                        properties=[p.describe() for p in self.properties])
+        start = time.perf_counter()
+        stack: list[list[int]] = [[]]
+        last_progress = start
+        while stack:
+            if self.max_runs is not None and report.runs >= self.max_runs:
+                report.complete = False
+                break
+            prefix = stack.pop()
+            outcome = self.run_once(prefix)
+            report.runs += 1
+            report.decisions += len(outcome.decisions)
+            report.max_depth = max(report.max_depth, len(outcome.decisions))
+            report.pruned += outcome.pruned
+            if outcome.violation is not None:
+                report.violations += 1
+                best = report.counterexample
+                if best is None or len(outcome.decisions) < len(best.decisions):
+                    report.counterexample = outcome
+            picks = [d.pick for d in outcome.decisions]
+            for i in range(len(prefix), len(outcome.decisions)):
+                d = outcome.decisions[i]
+                for j in reversed(d.explore):
+                    if j != d.pick:
+                        stack.append(picks[:i] + [j])
+            now = time.perf_counter()
+            if self.progress is not None and now - last_progress > 0.5:
+                last_progress = now
+                report.wall_s = now - start
+                report.states = len(self.visited)
+                self.progress(report)
+        report.wall_s = time.perf_counter() - start
+        report.states = len(self.visited)
+        report.peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        if sys.platform == "darwin":
+            report.peak_rss_mb /= 1024.0
+        return report
+
+
+__all__ = ["Explorer", "Report", "RunOutcome"]
