@@ -35,6 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(repeatable). Its code runs: name only code you trust")
     parser.add_argument("--minds", action="store_true",
                         help="agent systems: trace a mind snapshot per agent per tick (for aop inspect)")
+    parser.add_argument("--schedule", metavar="S.json",
+                        help="agent systems: take every scheduling and OR decision from a schedule file "
+                             "(aop verify's counterexamples; docs/verification.md)")
+    parser.add_argument("--save-schedule", metavar="OUT.json",
+                        help="agent systems: write the run's decisions as a schedule file")
 
 
 def _files(args: argparse.Namespace) -> list[str]:
@@ -54,7 +59,7 @@ def wants_system_run(args: argparse.Namespace) -> bool:
 
 def _system_flags(args: argparse.Namespace) -> list[str]:
     # --bindings also allows a vehicle scenario's agent module (aop.scenario.trust): not a system flag
-    return [flag for flag in ("minds",) if getattr(args, flag, None)]
+    return [flag for flag in ("minds", "schedule", "save_schedule") if getattr(args, flag, None)]
 
 
 def not_a_vehicle_scenario(path: str, command: str) -> str | None:
@@ -124,7 +129,7 @@ def _problems(args: argparse.Namespace) -> list[str]:
         problems.append("error: give the agent programs (FILE.aop...) or a system scenario (SYSTEM.toml)")
     elif len(files) == 1 and not files[0].endswith(".aop") and not (
             Path(files[0]).is_file() and is_system_scenario(files[0])):
-        flags = " and ".join(f"--{flag}" for flag in _system_flags(args))
+        flags = " and ".join(f"--{flag.replace('_', '-')}" for flag in _system_flags(args))
         return [f"error: {flags} apply to agent systems; {files[0]} is not a system scenario "
                 f"(kind = \"system\") nor a .aop program"]
     tomls = [f for f in files if not f.endswith(".aop")]
@@ -183,10 +188,27 @@ def _run(scenario, args: argparse.Namespace) -> int:
     from aop.scenario.runner import RunawayAgent, RunFailure, SimulationDeadlock
     from aop.system_run import run_system
 
+    from aop.runtime.errors import ProcessFailed
+    from aop.verify.control import Controller, ScheduleError, read_schedule, write_schedule
+
+    controller = None
+    if getattr(args, "schedule", None) or getattr(args, "save_schedule", None):
+        try:
+            controller = Controller(read_schedule(args.schedule) if args.schedule else ())
+        except ScheduleError as error:
+            return report_errors([f"error: --schedule {error}"])
     bar = ProgressBar(sys.stderr, f"{scenario.name} ") if not args.no_progress and sys.stderr.isatty() else None
     try:
-        result = run_system(scenario, trace_path=args.trace, summary_path=args.summary, progress=bar)
+        result = run_system(scenario, trace_path=args.trace, summary_path=args.summary, progress=bar,
+                            schedule=controller)
+        if args.save_schedule:
+            write_schedule(args.save_schedule, controller.decisions, scenario.name)
+    except ScheduleError as error:
+        return report_errors([f"error: --schedule {error}; no output file was written"])
     except RunFailure as error:
+        cause = getattr(error.__cause__, "original", None) if isinstance(error.__cause__, ProcessFailed) else None
+        if isinstance(cause, ScheduleError):
+            return report_errors([f"error: --schedule {cause}; no output file was written"])
         lines = error.report.splitlines()
         print(f"error: {lines[0]}", file=sys.stderr)
         for line in lines[1:]:

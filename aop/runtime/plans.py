@@ -84,7 +84,7 @@ class ChoicePlan(ElsePlan):
         if not capable:
             it.note("none capable", "OR")
             return False
-        chosen = capable[int(it.rng.integers(len(capable)))] if len(capable) > 1 else capable[0]
+        chosen = capable[int((it._chooser or it.rng).integers(len(capable)))] if len(capable) > 1 else capable[0]
         return (yield from chosen.run(env, it))
 
 

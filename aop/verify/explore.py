@@ -53,6 +53,8 @@ class Report:
     system: str
     horizon_s: float
     reduction: bool
+    por: bool = True
+    hashing: bool = True
     runs: int = 0
     pruned: int = 0
     decisions: int = 0
@@ -68,6 +70,7 @@ class Report:
     def summary(self) -> dict:
         cx = self.counterexample
         return {"system": self.system, "horizon_s": self.horizon_s, "reduction": self.reduction,
+                "partial_order_reduction": self.por, "state_hashing": self.hashing,
                 "runs": self.runs, "pruned_runs": self.pruned, "decisions": self.decisions,
                 "max_depth": self.max_depth, "states_hashed": self.states, "complete": self.complete,
                 "violating_runs": self.violations, "wall_s": self.wall_s, "peak_rss_mb": self.peak_rss_mb,
@@ -82,13 +85,15 @@ class Explorer:
     duration), checking `properties` (deadlock and runaway always)."""
 
     def __init__(self, scenario: Any, properties: list[Property] = (), *, until: float | None = None,
-                 max_runs: int | None = None, reduction: bool = True,
-                 progress: Callable[[Report], None] | None = None):
+                 max_runs: int | None = None, reduction: bool = True, por: bool | None = None,
+                 hashing: bool | None = None, progress: Callable[[Report], None] | None = None):
         self.scenario = scenario
         self.properties = list(properties)
         self.horizon = float(until if until is not None else scenario.duration)
         self.max_runs = max_runs
-        self.reduction = reduction
+        self.por = reduction if por is None else por              # (a) the footprint reduction
+        self.hashing = reduction if hashing is None else hashing  # (b) pruning revisited states
+        self.reduction = self.por or self.hashing
         self.progress = progress
         self.visited: set[str] = set()
 
@@ -106,7 +111,7 @@ class Explorer:
         built = build_system(self.scenario, trace, controller)
         kernel, system = built.kernel, built.system
         monitor.attach(system)
-        if self.reduction:
+        if self.por:
             controller.reducer = Footprints(system).persistent_set
 
         def at_decision(decision: Decision) -> None:
@@ -139,7 +144,7 @@ class Explorer:
                     if partial is not None:
                         violation = Violation("deadlock", kernel.now, str(partial))
                         break
-                if prune and self.reduction and len(controller.decisions) > hashed_upto:
+                if prune and self.hashing and len(controller.decisions) > hashed_upto:
                     hashed_upto = len(controller.decisions)
                     digest = state_digest(kernel, system, monitor.state())
                     if digest is not None:
@@ -161,7 +166,7 @@ class Explorer:
 
     # ----- the search ------------------------------------------------------------------------
     def explore(self) -> Report:
-        report = Report(self.scenario.name, self.horizon, self.reduction,
+        report = Report(self.scenario.name, self.horizon, self.reduction, self.por, self.hashing,
                         properties=[p.describe() for p in self.properties])
         start = time.perf_counter()
         stack: list[list[int]] = [[]]

@@ -23,6 +23,14 @@ from typing import Any
 
 ALL = None     # a footprint that may touch anything
 
+LOCAL_ROLES = frozenset({"control", "actions", "doorbell", "port.handover", "courier"})
+"""Processes of an agent whose steps touch only its own transputer: the control module and the
+actions process talk to their mail box and couriers over memory channels; a courier's write on a
+routed wire books its own transputer's link and completes at a later instant (a link transfer
+takes time), when the receiving mail box takes it; the doorbell and port hand-over pokes are
+rendezvous with the control module. The mail box reads the routed wires from the peers, and
+taking a message wakes the peer's courier there: its footprint is the agent's whole F(X)."""
+
 
 class Footprints:
     """The footprint of each agent's processes in a built system (aop.runtime.system.System)."""
@@ -32,19 +40,24 @@ class Footprints:
         self.sound = bool(kernel.processors) and all(cpu.cost.switch_s > 0 for cpu in kernel.processors.values())
         bus = system.bus
         self.by_agent: dict[str, frozenset | None] = {}
+        self.home: dict[str, frozenset] = {}
         places = {name: agent.processor for name, agent in system.agents.items()}
         for name in system.agents:
             peers = bus.peers(name)
+            self.home[name] = frozenset({places[name]})
             if places[name] is None or any(places.get(p) is None for p in peers):
                 self.by_agent[name] = ALL       # talks to an external port or is unplaced itself
             else:
                 self.by_agent[name] = frozenset({places[name], *(places[p] for p in peers)})
 
     def of(self, process_name: str) -> frozenset | None:
-        head = process_name.split(".", 1)[0]
+        head, _, role = process_name.partition(".")
         if "->" in head:
             head = head.split("->", 1)[0]
-        return self.by_agent.get(head, ALL)
+        wide = self.by_agent.get(head, ALL)
+        if wide is not ALL and role in LOCAL_ROLES:
+            return self.home[head]
+        return wide
 
     def persistent_set(self, kernel: Any, procs: list) -> tuple[int, ...]:
         """The options to explore among the ready `procs`: the closure of option 0."""

@@ -1,0 +1,203 @@
+"""`aop verify SYSTEM [--properties P] [--until T] [--max-runs N] [--no-reduction] [--counterexample PREFIX]`:
+explore the schedules of an agent system and check its properties on every run (docs/verification.md).
+
+Exit status: 0 every schedule up to the horizon satisfies the properties; 1 a property is violated
+(the shortest counterexample found is reported, and written with --counterexample); 2 bad input;
+3 the search was cut by --max-runs before it covered every schedule, with no violation found;
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from aop.cli import report_errors
+
+EXIT_VERIFIED = 0
+EXIT_VIOLATED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INCOMPLETE = 3
+EXIT_INTERRUPTED = 130
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("verify", help="explore every schedule of an agent system and check properties",
+                                   description="Explore the schedules of an agent system (a system TOML or "
+                                               ".aop files) by stateless re-execution and check properties "
+                                               "on every run: no deadlock, no runaway, and those of "
+                                               "--properties. docs/verification.md")
+    parser.add_argument("files", nargs="+", metavar="SYSTEM", help="a system scenario TOML, or .aop programs")
+    parser.add_argument("--properties", "--props", metavar="FILE.props",
+                        help="the properties to check (never/always/respond lines)")
+    parser.add_argument("--until", metavar="T", help="explore up to this virtual time (default: the duration)")
+    parser.add_argument("--max-runs", type=int, metavar="N", help="stop after N runs (the result is then incomplete)")
+    parser.add_argument("--no-reduction", action="store_true",
+                        help="explore every interleaving: no partial-order reduction, no state pruning")
+    parser.add_argument("--counterexample", metavar="PREFIX",
+                        help="on a violation, write PREFIX.schedule.json and PREFIX.jsonl (its trace)")
+    parser.add_argument("--json", metavar="OUT.json", help="write the search's report as JSON")
+    parser.add_argument("--executor", choices=("local", "dask"), default="local",
+                        help="where runs execute (only local is available)")
+    parser.add_argument("--bindings", action="append", metavar="MODULE_OR_FILE.py",
+                        help="a Python module or .py file binding primitive actions (its code runs)")
+    parser.add_argument("--seed", type=int, metavar="N", help="root seed")
+    parser.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    parser.set_defaults(func=verify_command)
+
+
+def _load(args: argparse.Namespace) -> tuple[object | None, list[str]]:
+    from aop.scenario.system_schema import from_programs, is_system_scenario, load_system
+    from aop.scenario.validation import ScenarioError
+    from aop.system_cli import _bindings
+
+    problems = [f"error: {f}: no such file" for f in args.files if not Path(f).is_file()]
+    extra, more = _bindings(args.bindings)
+    problems.extend(more)
+    tomls = [f for f in args.files if not f.endswith(".aop")]
+    if tomls and len(args.files) > 1:
+        problems.append("error: give one system scenario TOML or .aop files, not both")
+    if problems:
+        return None, problems
+    if tomls and not is_system_scenario(tomls[0]):
+        return None, [f"error: {tomls[0]} is not a system scenario (kind = \"system\"): aop verify takes "
+                      "agent systems"]
+    try:
+        if tomls:
+            return load_system(tomls[0]).with_overrides(duration=None, seed=args.seed, bindings=extra), []
+        return from_programs(args.files, duration=None, seed=args.seed or 0, bindings=extra), []
+    except ScenarioError as error:
+        return None, [p.render() for p in error.problems]
+
+
+def verify_command(args: argparse.Namespace) -> int:
+    from aop.lang.diagnostics import DiagnosticError
+    from aop.scenario.system_schema import parse_time
+    from aop.scenario.validation import ScenarioError
+    from aop.system_bindings import BindingsError
+    from aop.system_run import SystemInputError
+    from aop.verify.explore import Explorer
+    from aop.verify.properties import check_agents, load_properties
+
+    problems = []
+    if args.executor == "dask":
+        problems.append("error: --executor dask is not available yet: run with --executor local")
+    until = None
+    if args.until is not None:
+        value = args.until
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+        until = parse_time(value)
+        if until is None or until <= 0:
+            problems.append(f"error: --until {args.until}: expected a positive time (seconds, or \"2 min\")")
+    if args.max_runs is not None and args.max_runs < 1:
+        problems.append("error: --max-runs must be at least 1")
+    if problems:
+        return report_errors(problems)
+    scenario, problems = _load(args)
+    if problems:
+        return report_errors(problems)
+    try:
+        properties = load_properties(args.properties) if args.properties else []
+        if args.properties:
+            from aop.lang import check_files
+            programs, diagnostics = check_files([str(p) for p in scenario.programs])
+            errors = [d for d in diagnostics if d.is_error]
+            if errors:
+                raise DiagnosticError(errors)
+            names = [a.name for p in programs for a in p.agents]
+            text = Path(args.properties).read_text(encoding="utf-8")
+            check_agents(properties, names, args.properties, text.split("\n"))
+        explorer = Explorer(scenario, properties, until=until, max_runs=args.max_runs,
+                            reduction=not args.no_reduction,
+                            progress=None if args.no_progress else _progress)
+        outputs = _open_outputs(args)
+        try:
+            report = explorer.explore()
+            if not args.no_progress:
+                print(file=sys.stderr)
+            status = _finish(args, explorer, report, outputs)
+        finally:
+            for out in outputs.values():
+                out.discard()
+        return status
+    except DiagnosticError as error:
+        for d in error.diagnostics:
+            print(d.render(), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ScenarioError as error:
+        return report_errors([p.render() for p in error.problems])
+    except (BindingsError, SystemInputError) as error:
+        return report_errors(error.problems)
+    except OSError as error:
+        return report_errors([f"error: cannot write {error.filename or ''}: {error.strerror or error}"])
+    except KeyboardInterrupt:
+        print("error: interrupted; no output file was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _open_outputs(args: argparse.Namespace) -> dict:
+    """The output files, created at once (an unwritable one fails before the search) and renamed into
+    place only when written."""
+    from aop.outputs import AtomicFile
+
+    outputs: dict = {}
+    try:
+        if args.counterexample:
+            outputs["schedule"] = AtomicFile(f"{args.counterexample}.schedule.json")
+            outputs["trace"] = AtomicFile(f"{args.counterexample}.jsonl")
+        if args.json:
+            outputs["json"] = AtomicFile(args.json)
+    except OSError:
+        for out in outputs.values():
+            out.discard()
+        raise
+    return outputs
+
+
+def _progress(report) -> None:
+    print(f"\rverify {report.system}: {report.runs} runs, {report.pruned} pruned, {report.states} states, "
+          f"depth {report.max_depth}, {report.violations} violating, {report.wall_s:.1f} s",
+          end="", file=sys.stderr, flush=True)
+
+
+def _finish(args: argparse.Namespace, explorer, report, outputs: dict) -> int:
+    from aop.verify.control import schedule_json
+
+    cx = report.counterexample
+    how = "with reduction" if report.reduction else "without reduction"
+    print(f"explored {report.runs} runs ({report.pruned} pruned at a state seen before, {report.states} states "
+          f"hashed), {report.decisions} decisions, deepest {report.max_depth}, up to t={report.horizon_s:g} s, "
+          f"{how}, in {report.wall_s:.2f} s")
+    checked = ["no deadlock", "no runaway"] + [p for p in report.properties if p not in ("no deadlock", "no runaway")]
+    print("properties: " + "; ".join(checked))
+    if cx is not None:
+        print(f"VIOLATED: {cx.violation.message}")
+        print(f"counterexample: {len(cx.decisions)} decisions ({sum(1 for d in cx.decisions if d.pick)} not the "
+              f"first option), {report.violations} violating runs found")
+        if "schedule" in outputs:
+            replay = explorer.run_once([d.pick for d in cx.decisions], trace_stream=outputs["trace"].file,
+                                       stop_on_violation=False, prune=False)
+            outputs["schedule"].file.write((json.dumps(schedule_json(replay.decisions, report.system), indent=1)
+                                            + "\n").encode("utf-8"))
+            outputs["schedule"].commit()
+            outputs["trace"].commit()
+            print(f"wrote {args.counterexample}.schedule.json and {args.counterexample}.jsonl; replay with "
+                  f"aop run {' '.join(args.files)} --schedule {args.counterexample}.schedule.json "
+                  f"--duration {report.horizon_s:g}")
+        status = EXIT_VIOLATED
+    elif not report.complete:
+        print(f"INCOMPLETE: --max-runs {args.max_runs} reached before every schedule was explored; "
+              "no violation found so far")
+        status = EXIT_INCOMPLETE
+    else:
+        print(f"VERIFIED: every schedule up to t={report.horizon_s:g} s satisfies the properties")
+        status = EXIT_VERIFIED
+    if "json" in outputs:
+        outputs["json"].file.write((json.dumps(report.summary(), indent=2) + "\n").encode("utf-8"))
+        outputs["json"].commit()
+    return status
