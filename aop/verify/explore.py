@@ -86,7 +86,8 @@ class Explorer:
 
     def __init__(self, scenario: Any, properties: list[Property] = (), *, until: float | None = None,
                  max_runs: int | None = None, reduction: bool = True, por: bool | None = None,
-                 hashing: bool | None = None, progress: Callable[[Report], None] | None = None):
+                 hashing: bool | None = None, progress: Callable[[Report], None] | None = None,
+                 on_run_end: Callable[[Any, Any, RunOutcome], None] | None = None):
         self.scenario = scenario
         self.properties = list(properties)
         self.horizon = float(until if until is not None else scenario.duration)
@@ -96,6 +97,7 @@ class Explorer:
         self.reduction = self.por or self.hashing
         self.progress = progress
         self.visited: set[str] = set()
+        self.on_run_end = on_run_end      # (kernel, system, outcome) after each run (tests look at end states)
 
     # ----- one run ---------------------------------------------------------------------------
     def run_once(self, prefix: list[int], *, trace_stream: Any = None, stop_on_violation: bool = True,
@@ -162,7 +164,10 @@ class Explorer:
             violation = monitor.check(kernel.now, force=True)
         if violation is None:
             violation = monitor.violation
-        return RunOutcome(controller.decisions, violation, pruned, kernel.now)
+        outcome = RunOutcome(controller.decisions, violation, pruned, kernel.now)
+        if self.on_run_end is not None:
+            self.on_run_end(kernel, system, outcome)
+        return outcome
 
     # ----- the search ------------------------------------------------------------------------
     def explore(self) -> Report:
