@@ -118,7 +118,7 @@ def verify_command(args: argparse.Namespace) -> int:
         outputs = _open_outputs(args)
         try:
             report = explorer.explore()
-            if not args.no_progress:
+            if not args.no_progress and sys.stderr.isatty():
                 print(file=sys.stderr)
             status = _finish(args, explorer, report, outputs)
         finally:
@@ -160,9 +160,14 @@ def _open_outputs(args: argparse.Namespace) -> dict:
 
 
 def _progress(report) -> None:
-    print(f"\rverify {report.system}: {report.runs} runs, {report.pruned} pruned, {report.states} states, "
-          f"depth {report.max_depth}, {report.violations} violating, {report.wall_s:.1f} s",
-          end="", file=sys.stderr, flush=True)
+    """A progress line on stderr: rewritten in place on a terminal, one line every few seconds otherwise."""
+    line = (f"verify {report.system}: {report.runs} runs, {report.pruned} pruned, {report.states} states, "
+            f"depth {report.max_depth}, {report.violations} violating, {report.wall_s:.1f} s")
+    if sys.stderr.isatty():
+        print(f"\r{line}", end="", file=sys.stderr, flush=True)
+    elif report.wall_s - getattr(_progress, "last", -10.0) >= 5.0:
+        _progress.last = report.wall_s        # type: ignore[attr-defined]
+        print(line, file=sys.stderr, flush=True)
 
 
 def _finish(args: argparse.Namespace, explorer, report, outputs: dict) -> int:
