@@ -81,6 +81,7 @@ def verify_command(args: argparse.Namespace) -> int:
     from aop.verify.explore import Explorer
     from aop.verify.properties import check_agents, load_properties
 
+    _progress.last = -10.0                    # type: ignore[attr-defined]
     problems = []
     if args.executor == "dask":
         problems.append("error: --executor dask is not available yet: run with --executor local")

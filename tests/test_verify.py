@@ -19,7 +19,8 @@ from aop.verify.properties import load_properties, parse_properties
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = ROOT / "examples" / "verify"
-BUGGY, FIXED, PROPS = FIXTURES / "store.toml", FIXTURES / "store_fixed.toml", FIXTURES / "store.props"
+BUGGY, FIXED = FIXTURES / "store.toml", FIXTURES / "store_fixed.toml"
+PROPS, FIXED_PROPS = FIXTURES / "store.props", FIXTURES / "store_fixed.props"
 SHOP, PRINTER = ROOT / "examples" / "shop" / "shop.toml", ROOT / "examples" / "interp" / "printer.toml"
 
 
@@ -104,6 +105,10 @@ def test_verify_finds_the_over_commitment_and_its_counterexample_replays(tmp_pat
     assert stock[-1] == -1.0
     # the default (FIFO, "first") run does not show the bug: the counterexample takes another option
     assert any(d.pick for d in read_schedule(schedule))
+    default = tmp_path / "default.jsonl"
+    assert main(["run", str(BUGGY), "--no-progress", "--trace", str(default)]) == 0
+    assert min(json.loads(line)["value"] for line in default.read_text().splitlines()
+               if '"stock"' in line and '"belief"' in line) == 0.0
     replay = tmp_path / "replay.jsonl"
     assert main(["run", str(BUGGY), "--no-progress", "--schedule", str(schedule), "--duration", "5",
                  "--trace", str(replay)]) == 0
@@ -112,7 +117,7 @@ def test_verify_finds_the_over_commitment_and_its_counterexample_replays(tmp_pat
 
 
 def test_verify_proves_the_fixed_store_over_the_same_bound(capsys):
-    status = main(["verify", str(FIXED), "--properties", str(PROPS), "--no-progress"])
+    status = main(["verify", str(FIXED), "--properties", str(FIXED_PROPS), "--no-progress"])
     out = capsys.readouterr().out
     assert status == 0, out
     assert "VERIFIED: every schedule up to t=5 s satisfies the properties" in out
@@ -120,32 +125,67 @@ def test_verify_proves_the_fixed_store_over_the_same_bound(capsys):
 
 # ----- the reductions ----------------------------------------------------------------------------
 
-def _end_states(**options) -> tuple[int, set]:
+RACE_BUYER = """
+agent {name} period 1 s
+beliefs:
+    B(wants, widget)
+rules:
+    COMMIT(true, B(wants, ?i) and not B(asked(?i)) and not B(later(?i)), ({name}, shop(?i)))
+macro shop(item):
+    DO BELIEVE(asked(item)) THEN DO REQUEST(seller, reserve(item)) OR BELIEVE(later(item))
+"""
+RACE_SELLER = """
+extern agent buyer_a, buyer_b
+agent seller period 1 s
+beliefs:
+    B(stock(widget), 1)
+rules:
+    COMMIT(REQUEST(?c, reserve(?i)), B(stock(?i), ?n) and ?n > 0, (?c, INFORM(?c, reserved(?i))))
+"""
+
+
+@pytest.fixture(scope="module")
+def race(tmp_path_factory) -> Path:
+    """Two buyers who each choose (an OR) to ask the seller at t = 0 or not: four end states."""
+    folder = tmp_path_factory.mktemp("race")
+    (folder / "race.aop").write_text("extern agent seller\n" + RACE_BUYER.format(name="buyer_a")
+                                     + RACE_BUYER.format(name="buyer_b"))
+    (folder / "seller.aop").write_text(RACE_SELLER)
+    (folder / "race.toml").write_text(
+        'kind = "system"\nduration = "1 s"\nprograms = ["race.aop", "seller.aop"]\n'
+        '[agents.seller]\ntransputer = "t0"\n[agents.buyer_a]\ntransputer = "t1"\n'
+        '[agents.buyer_b]\ntransputer = "t2"\n[network]\nprocessors = { t0 = {}, t1 = {}, t2 = {} }\n'
+        'links = [["t0", "t1"], ["t0", "t2"]]\n')
+    return folder / "race.toml"
+
+
+def _end_states(system: Path, **options) -> tuple[int, set]:
     seen: set = set()
 
     def end(kernel, system, outcome):
         if not outcome.pruned:
             seen.add(json.dumps({name: agent.interp.mind.snapshot() for name, agent in system.agents.items()},
                                 sort_keys=True, default=str))
-    report = Explorer(load_system(BUGGY), on_run_end=end, **options).explore()
+    report = Explorer(load_system(system), on_run_end=end, **options).explore()
     assert report.complete
     return report.runs, seen
 
 
-def test_the_partial_order_reduction_reaches_every_end_state_a_full_search_reaches():
-    full_runs, full = _end_states(until=7e-5, reduction=False)
-    por_runs, reduced = _end_states(until=7e-5, por=True, hashing=False)
+def test_the_partial_order_reduction_reaches_every_end_state_a_full_search_reaches(race):
+    full_runs, full = _end_states(race, until=7e-5, reduction=False)
+    por_runs, reduced = _end_states(race, until=7e-5, por=True, hashing=False)
     assert reduced == full and len(full) == 4          # the four OR combinations of the two buyers
     assert por_runs < full_runs / 10
 
 
 @pytest.mark.parametrize("text, violated", [
     ("never buyer_b: B(asked(widget))\n", True),      # buyer_b asks at once under one of its OR choices
+    ("never buyer_b: B(reserved(widget))\n", False),  # no answer can have come back by then
 ])
-def test_state_pruning_and_reduction_agree_with_the_full_search_on_the_verdict(text, violated):
+def test_state_pruning_and_reduction_agree_with_the_full_search_on_the_verdict(race, text, violated):
     props = parse_properties(text)
-    reduced = Explorer(load_system(BUGGY), props, until=7e-5).explore()
-    full = Explorer(load_system(BUGGY), props, until=7e-5, reduction=False).explore()
+    reduced = Explorer(load_system(race), props, until=7e-5).explore()
+    full = Explorer(load_system(race), props, until=7e-5, reduction=False).explore()
     assert reduced.complete and full.complete
     assert (reduced.counterexample is not None) == (full.counterexample is not None) == violated
     assert reduced.runs < full.runs
@@ -155,17 +195,17 @@ def test_state_pruning_and_reduction_agree_with_the_full_search_on_the_verdict(t
 
 def test_a_response_bound_shorter_than_a_tick_is_violated_and_a_longer_one_holds():
     scenario = load_system(FIXED)
-    tight = Explorer(scenario, parse_properties("respond store to REQUEST within 0.5 s\n")).explore()
+    tight = Explorer(scenario, parse_properties("respond fixed_store to REQUEST within 0.5 s\n")).explore()
     assert tight.counterexample is not None and tight.counterexample.violation.kind == "respond"
-    loose = Explorer(scenario, parse_properties("respond store to REQUEST within 1.5 s\n")).explore()
+    loose = Explorer(scenario, parse_properties("respond fixed_store to REQUEST within 1.5 s\n")).explore()
     assert loose.counterexample is None and loose.complete
 
 
 def test_an_always_invariant_is_checked_on_the_live_mind():
     scenario = load_system(FIXED)
-    report = Explorer(scenario, parse_properties("always store: B(stock(widget), ?n) and ?n > 0\n")).explore()
+    report = Explorer(scenario, parse_properties("always fixed_store: B(stock(widget), ?n) and ?n > 0\n")).explore()
     assert report.counterexample.violation.kind == "always"
-    assert report.counterexample.violation.time > 1.0       # the one widget goes in the store's second tick
+    assert report.counterexample.violation.time > 2.0       # the one widget goes in the store's third tick
 
 
 def test_a_properties_file_with_errors_reports_each_located(tmp_path, capsys):
