@@ -23,7 +23,7 @@ EXAMPLES = [  # (label, system, horizon s or None for the duration, properties)
     ("printer (interp)", "examples/interp/printer.toml", None, None),
     ("airline", "examples/airline/airline.toml", None, None),
     ("store, seeded bug", "examples/verify/store.toml", None, "examples/verify/store.props"),
-    ("store, fixed", "examples/verify/store_fixed.toml", None, "examples/verify/store.props"),
+    ("store, fixed", "examples/verify/store_fixed.toml", None, "examples/verify/store_fixed.props"),
 ]
 RING_HORIZON_S = 4.0
 MODES = [("none", False, False), ("POR", True, False), ("POR + hash", True, True)]
