@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 EXAMPLES = [  # (label, system, horizon s or None for the duration, properties)
     ("shop", "examples/shop/shop.toml", None, None),
+    ("shop, first 6 s", "examples/shop/shop.toml", 6.0, None),
     ("printer (interp)", "examples/interp/printer.toml", None, None),
     ("airline", "examples/airline/airline.toml", None, None),
     ("store, seeded bug", "examples/verify/store.toml", None, "examples/verify/store.props"),
