@@ -449,7 +449,11 @@ HOLD: dict[tuple[str, str], tuple] = {
                               "highest obstacle until it has passed it, and flies higher than pursuit"),
     ("dives-deeper", "corpus-vehicle"): ("xfail", "as on the bundled steep bed"),
     ("avoidance-time", "corpus-vehicle"): ("bar", 10, None),
-    ("test1-closest", "corpus-tank"): ("bar", 11, None),
+    # re-set after the day's merges moved the tank corpus (docs/experiments.md, "Re-set bars"):
+    # test 1 now collides on 3 courses instead of 4, so its clearance is less often the smallest,
+    # and test 5 passes through q1 on one course
+    ("test1-closest", "corpus-tank"): ("bar", 9, None),
+    ("test5-no-survey", "corpus-tank"): ("bar", 11, None),
     ("test3-critical", "tank"): ("bar", 19, 2),
     ("test3-critical", "corpus-tank"): ("bar", 10, None),
     ("tests4-6-safe", "corpus-tank"): ("bar", 20, None),
