@@ -182,3 +182,14 @@ def test_a_flooded_mailbox_drops_the_newest_and_traces_it(tmp_path):
     overflow = [e for e in trace.events if e["kind"] == "mailbox_overflow"]
     assert port.pending <= 50 and overflow and overflow[0]["capacity"] == 50
     assert port.overflowed == len(overflow)
+
+
+def test_a_vanishing_surge_speed_is_an_error_not_a_singular_filter(tmp_path, capsys):
+    # found by the slow scenario fuzz: surge_speed_m_s = 1e-300 made the navigation filter singular
+    from aop.scenario import bundled
+
+    text = bundled.resolve("sim-steep-pursuit").read_text(encoding="utf-8")
+    assert "surge_speed_m_s = 1.0" in text
+    status, err = _run(tmp_path, capsys, text.replace("surge_speed_m_s = 1.0", "surge_speed_m_s = 1e-300", 1),
+                       "--duration", "1")
+    assert status == 2 and "plant.vehicle.surge_speed_m_s: must be at least 0.1" in err, err

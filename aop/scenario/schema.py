@@ -83,7 +83,9 @@ def _params(doc: str):
 class VehicleParams:
     """`[plant.vehicle]`: the Pteroa-150 vertical-plane model (section 4)."""
 
-    surge_speed_m_s: float = option(1.0, doc="Constant forward (surge) speed U of eq. 14", unit="m/s", gt=0,
+    # at least 0.1 m/s: the linear heave/pitch model holds about a cruising speed, its control forces
+    # scale with U² (none left near zero), and the navigation filter's motion model goes singular
+    surge_speed_m_s: float = option(1.0, doc="Constant forward (surge) speed U of eq. 14", unit="m/s", ge=0.1,
                                     le=MAX_SPEED_M_S)
     autopilot_period_s: float = option(0.1, doc="Sampling interval of the discrete elevator law, eq. 19",
                                        unit="s", ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
