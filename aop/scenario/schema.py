@@ -676,6 +676,12 @@ def _placement_problems(network: object, agents: object, plant: object) -> Itera
             yield ("plant", "transputer"), f"unknown processor {plant.transputer!r}; declared: {declared}"
         else:
             used.append(plant.transputer)
+    yield from route_problems(network, used)
+
+
+def route_problems(network: "NetworkSection", used: list[str]) -> Iterable[tuple[KeyPath, str]]:
+    """The `network.links` problem when some transputer in `used` cannot be reached from the first
+    over the links (a message between them could not be delivered)."""
     if not used:
         return
     adjacent = network.neighbours()

@@ -39,7 +39,7 @@ from pathlib import Path
 from types import MappingProxyType, SimpleNamespace
 from typing import Any, Literal
 
-from aop.scenario.schema import MAX_TOML_DEPTH, TOO_DEEP, NetworkSection
+from aop.scenario.schema import MAX_TOML_DEPTH, TOO_DEEP, NetworkSection, route_problems
 from aop.input_files import read_input
 from aop.scenario.toml_locate import (KeyPath, format_key_path, line_deeper_than, line_of, locate_keys,
                                        toml_error_position)
@@ -254,18 +254,7 @@ class SystemScenario:
                 yield ("agents", name, "transputer"), f"unknown processor {agent.transputer!r}; declared: {declared}"
             else:
                 used.append(agent.transputer)
-        if used:
-            adjacent = network.neighbours()
-            reached, frontier = {used[0]}, [used[0]]
-            while frontier:
-                for neighbour in adjacent[frontier.pop()]:
-                    if neighbour not in reached:
-                        reached.add(neighbour)
-                        frontier.append(neighbour)
-            cut_off = sorted(set(used) - reached)
-            if cut_off:
-                yield ("network", "links"), f"no route from {used[0]!r} to {', '.join(map(repr, cut_off))}: " \
-                                            "messages could not be delivered"
+        yield from route_problems(network, used)
 
     # -- what the runner needs ---------------------------------------------------------------------
 
