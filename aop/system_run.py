@@ -24,7 +24,7 @@ from typing import Any, Callable
 
 from aop.runtime import Kernel, Network, StopReason, after
 from aop.runtime.abcm import Performative
-from aop.runtime.deadlock import find_partial_deadlock
+from aop.runtime.deadlock import stuck_after_run
 from aop.runtime.errors import RuntimeModelError
 from aop.runtime.system import AgentSpec, System
 from aop.outputs import AtomicFile
@@ -276,11 +276,9 @@ def _run_kernel(built: BuiltAgentSystem, progress, wall_start: float) -> None:
     while t < duration:
         t = min(duration, t + PROGRESS_INTERVAL_S)
         result = _run_slice(kernel, t)
-        if result.reason is StopReason.DEADLOCK:
-            raise SimulationDeadlock(f"the simulation deadlocked: {result.message}", result.deadlock)
-        partial = find_partial_deadlock(kernel)
-        if partial is not None:
-            raise SimulationDeadlock(f"the simulation deadlocked: {partial}", partial)
+        stuck = stuck_after_run(kernel, result, built.system.bus.now_waits)
+        if stuck is not None:
+            raise SimulationDeadlock(f"the simulation deadlocked: {stuck}", stuck)
         if progress is not None:
             progress(t, duration, time.perf_counter() - wall_start)
 

@@ -229,7 +229,9 @@ def test_no_bundled_scenario_reports_a_false_partial_deadlock(name, monkeypatch)
         checks.append(found)
         return found
 
-    monkeypatch.setattr(runner, "find_partial_deadlock", spy)
+    import aop.runtime.deadlock as deadlock
+
+    monkeypatch.setattr(deadlock, "find_partial_deadlock", spy)   # what the runner's check calls
     faults = ("kill:mapper@2",) if name == "sim-steep-cooperative" else ()
     runner.run_scenario(load(name).with_overrides({"duration_s": 6.0}), faults=faults)
     assert len(checks) == 6 and checks == [None] * 6

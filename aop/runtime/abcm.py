@@ -48,9 +48,10 @@ from collections import deque
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Generator
 
-from .channels import Input, Timeout, after, alt
+from .channels import Input, Timeout, after, alt, halt
 from .errors import RuntimeModelError
 from .kernel import Kernel
+from .deadlock import NowWaits
 from .links import payload_bytes
 from .processors import HIGH
 
@@ -232,9 +233,16 @@ class AgentPort:
         """Now type: send, then wait for the reply at most `timeout` s; the reply or TIMEOUT.
         A reply arriving after the timeout lands in the inbox as an ordinary message."""
         msg = self._message(receiver, performative, content, Mode.NOW, express, None)
-        yield from self._post(msg)
-        yield self._ctl.write(("await", msg.msg_id, self.kernel.now + timeout, True))
-        return (yield self._resp.read())
+        waits = self.bus.now_waits            # mutual waits are reported (aop.runtime.deadlock)
+        waits.begin(self.name, receiver, msg.msg_id)
+        try:
+            yield from self._post(msg)
+            if waits.check(self.name, self.kernel.now + timeout) is not None:
+                yield halt("mutual wait")
+            yield self._ctl.write(("await", msg.msg_id, self.kernel.now + timeout, True))
+            return (yield self._resp.read())
+        finally:
+            waits.end(self.name)
 
     def ask_later(self, receiver: str, performative: Performative, content: Any, *,
                   express: bool = False) -> Generator[Any, Any, Future]:
@@ -247,6 +255,7 @@ class AgentPort:
               express: bool = False) -> Generator[Any, Any, Message]:
         """Send `content` back to `to.sender` as the answer to `to` (past type)."""
         msg = self._message(to.sender, performative, content, Mode.PAST, express, to.msg_id)
+        self.bus.now_waits.answered(to.msg_id)
         yield from self._post(msg)
         return msg
 
@@ -277,6 +286,7 @@ class MessageBus:
         self._outgoing: dict[str, dict[str, tuple]] = {}
         self._routes_ok: set[tuple[str, str]] = set()
         self._taps: dict[tuple[str, str], Callable[[Message], float | None]] = {}
+        self.now_waits = NowWaits(kernel)     # who waits on whom in now-type sends
 
     def agent(self, name: str, processor: str | None = None) -> AgentPort:
         """Register agent `name` and create its mail box process; with `connect="all"` also its

@@ -31,6 +31,18 @@ The analysis (a wait-for graph over the kernel's own data, read only):
 
 The report lists every stuck process that waits (directly or through others) on the cycle, in
 spawn order, and the cycle starting at its first qualifying member.
+
+**Mutual waits** (`NowWaits`, one per MessageBus as `bus.now_waits`). A now-type send waits on a
+timer as well as on the reply, so agents waiting on each other are never stuck for ever and the
+analysis above cannot see them: two agents each asking the other with `now timeout T` both wait the
+whole T and both time out, whatever T is, since an agent waiting for a reply carries out nothing
+else (its answer to the other would be its next action). `NowWaits` keeps, for every agent in a
+now-type wait, the agent it waits on and the message; when an agent starts waiting it follows that
+chain, and if the chain comes back to it — every agent of the cycle waits on the next, and none of
+those messages has been answered yet (an answer already sent will arrive) — the wait can only end
+in timeouts: a `MutualWait` report (a Deadlock), traced as a `mutual_wait` event, kept as
+`now_waits.found` (the first one), and the asking process yields `halt()` so that `Kernel.run`
+returns at that instant. The runners turn it into the deadlock exit (docs/faults.md).
 """
 
 from __future__ import annotations
@@ -40,9 +52,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from .channels import Alt, Input, Join, Read, Write
-from .kernel import BlockedProcess, Deadlock, Kernel, Process
+from .kernel import LOW, BlockedProcess, Deadlock, Kernel, Process, RunResult, StopReason
 
-__all__ = ["PartialDeadlock", "find_partial_deadlock"]
+__all__ = ["PartialDeadlock", "find_partial_deadlock", "MutualWait", "NowWaits", "stuck_after_run"]
 
 
 @dataclass(frozen=True)
@@ -205,3 +217,105 @@ def _reaching(order: list[Process], edges: dict, targets: set) -> set:
                 found.add(p)
                 queue.append(p)
     return found
+
+
+@dataclass(frozen=True)
+class MutualWait(Deadlock):
+    """Agents each waiting in a now-type send for the next one's reply (the last for the first's):
+    every wait of the cycle can only time out. `waits` holds one (agent, receiver, message id,
+    deadline) per agent of the cycle, in cycle order starting at the agent whose wait closed it."""
+
+    waits: tuple[tuple[str, str, str, float], ...] = ()
+
+    def __str__(self) -> str:
+        n = len(self.waits)
+        lines = [f"mutual wait at t={self.time!r} s: {n} agent(s) each waiting in a now-type send for "
+                 f"the next one's reply; none can answer before its own wait times out"]
+        width = max(len(a) for a, _, _, _ in self.waits)
+        for agent, receiver, msg_id, deadline in self.waits:
+            lines.append(f"  {agent:<{width}}  waits for {receiver}'s reply to {msg_id} "
+                         f"(times out at t={deadline!r} s)")
+        text = "".join(f"{a} --now {m!r}--> " for a, _, m, _ in self.waits) + self.waits[0][0]
+        lines.append(f"wait-for cycle: {text}")
+        return "\n".join(lines)
+
+
+class NowWaits:
+    """Who waits on whom in a now-type send, on one message bus; finds a mutual wait as it closes.
+
+    AgentPort.ask calls `begin` before its message leaves, `check` once it has left (and yields
+    halt() when that returns a report) and `end` when the wait is over; AgentPort.reply calls
+    `answered`. Cost: a dict update per now-type
+    send, and a walk along the chain of waiting agents (no longer than the number of agents)."""
+
+    def __init__(self, kernel: Kernel):
+        self.kernel = kernel
+        # agent -> (receiver, msg id, deadline, the waiting process)
+        self._waits: dict[str, tuple[str, str, float, Process | None]] = {}
+        self._answered: set[str] = set()                       # awaited ids whose reply was sent
+        self.found: MutualWait | None = None                   # the first mutual wait seen
+
+    def begin(self, agent: str, receiver: str, msg_id: str) -> None:
+        """`agent` is about to send `msg_id` to `receiver` and wait for the reply (registered before
+        the message leaves, so that an answer sent at once is seen by `answered`)."""
+        self._waits[agent] = (receiver, msg_id, float("inf"), self.kernel.current)
+
+    def check(self, agent: str, deadline: float) -> MutualWait | None:
+        """`agent` now waits until `deadline`; the report if its wait closes a cycle of waiting
+        agents (traced, and kept as `found` if it is the first), else None."""
+        waits = self._waits
+        receiver, msg_id, _, process = waits[agent]
+        waits[agent] = (receiver, msg_id, deadline, process)
+        chain = [agent]
+        at = agent
+        while True:
+            receiver, msg_id, _, process = waits[at]
+            if msg_id in self._answered:      # its answer is on its way: this wait will end
+                return None
+            if process is not None and process.state != "live":
+                return None                   # a killed agent: not a wait of the living
+            if receiver == agent:
+                break
+            if receiver not in waits or receiver in chain:
+                return None                   # the chain ends, or loops without this agent
+            chain.append(receiver)
+            at = receiver
+        steps = tuple((a, waits[a][0], waits[a][1], waits[a][2]) for a in chain)
+        report = self._report(steps, [waits[a][3] for a in chain])
+        trace = self.kernel.trace
+        if trace is not None:
+            trace.emit("mutual_wait", agents=[a for a, _, _, _ in steps], msgs=[m for _, _, m, _ in steps],
+                       deadlines=[d for _, _, _, d in steps])
+        if self.found is None:
+            self.found = report
+        return report
+
+    def end(self, agent: str) -> None:
+        """`agent`'s now-type wait is over (the reply came, or the timeout)."""
+        entry = self._waits.pop(agent, None)
+        if entry is not None:
+            self._answered.discard(entry[1])
+
+    def answered(self, msg_id: str) -> None:
+        """A reply to `msg_id` was sent: whoever waits for it will be released."""
+        for _, awaited, _, _ in self._waits.values():
+            if awaited == msg_id:
+                self._answered.add(msg_id)
+                return
+
+    def _report(self, steps: tuple, processes: list[Process | None]) -> MutualWait:
+        blocked = tuple(BlockedProcess(p.name if p else a, p.processor if p else None,
+                                       p.priority if p else LOW, "now-wait", (r,), False)
+                        for (a, r, _, _), p in zip(steps, processes))
+        cycle = tuple((a, "now", m) for a, _, m, _ in steps)
+        return MutualWait(self.kernel.now, blocked, cycle, steps)
+
+
+def stuck_after_run(kernel: Kernel, result: RunResult, now_waits: NowWaits | None) -> Deadlock | None:
+    """What a runner checks after each `kernel.run` slice: the kernel's own deadlock, a mutual wait
+    of agents (`now_waits.found`), or a partial deadlock (find_partial_deadlock); None if none."""
+    if result.reason is StopReason.DEADLOCK:
+        return result.deadlock
+    if now_waits is not None and now_waits.found is not None:
+        return now_waits.found
+    return find_partial_deadlock(kernel)

@@ -30,14 +30,14 @@ import numpy as np
 
 from aop.outputs import AtomicFile as _AtomicFile, OutputWriteError
 from aop.runtime import StopReason, Trace
-from aop.runtime.deadlock import find_partial_deadlock
+from aop.runtime.deadlock import stuck_after_run
 from aop.scenario import metrics
 from aop.scenario.build import BuiltSystem, build
 from aop.scenario.schema import Scenario
 
 TRACE_KINDS = frozenset({"send", "receive", "belief", "forget", "commit", "refuse", "drop", "done",
                          "action", "state", "pilot", "sample", "collision", "fault", "deadline_miss",
-                         "mailbox_overflow", "tick_work_exceeded", "surface", "watchdog"})
+                         "mailbox_overflow", "tick_work_exceeded", "surface", "watchdog", "mutual_wait"})
 """The event kinds a run's trace holds (agent level); every other kind is dropped before encoding."""
 
 SUMMARY_KEYS = ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "distance_m",
@@ -175,15 +175,14 @@ def _run_kernel(built: BuiltSystem, progress, wall_start: float) -> None:
     while t < duration:
         t = min(duration, t + PROGRESS_INTERVAL_S)
         result = _run_slice(kernel, t)
+        # the world clock always has a timer pending, so the kernel never sees processes blocked on
+        # each other for ever: look for them between slices (read only, once per simulated second);
+        # a mutual wait of agents halts the kernel the instant it forms
+        stuck = stuck_after_run(kernel, result, built.system.bus.now_waits)
+        if stuck is not None:
+            raise SimulationDeadlock(f"the simulation deadlocked: {stuck}", stuck)
         if result.reason is StopReason.STOPPED:
             break
-        if result.reason is StopReason.DEADLOCK:
-            raise SimulationDeadlock(f"the simulation deadlocked: {result.message}", result.deadlock)
-        # the world clock always has a timer pending, so the kernel never sees processes blocked on
-        # each other for ever: look for them between slices (read only, once per simulated second)
-        partial = find_partial_deadlock(kernel)
-        if partial is not None:
-            raise SimulationDeadlock(f"the simulation deadlocked: {partial}", partial)
         if progress is not None:
             progress(kernel.now, duration, time.perf_counter() - wall_start)
     if progress is not None:
