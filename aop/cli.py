@@ -77,13 +77,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return USAGE_ERROR
     from aop.signals import terminating_as_interrupt
-    from aop.terminal import SafeStream
+    from aop.terminal import SafeStream, quiet_broken_pipe
 
     out, err = sys.stdout, sys.stderr
     sys.stdout, sys.stderr = SafeStream(out), SafeStream(err)   # show a scenario's escapes, never obey them
     try:
         with terminating_as_interrupt() as received:
             status = int(args.func(args))
+            sys.stdout.flush()                  # a closed pipe shows here, not at the interpreter's exit
+    except BrokenPipeError:                     # `aop ... | head`: end quietly, as Unix tools do
+        return quiet_broken_pipe()
     finally:
         sys.stdout, sys.stderr = out, err
     return 128 + received.signum if received.signum is not None else status

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from aop import system_cli
 from aop.cli import report_errors
+from aop.input_files import why_not_a_file
 
 EXIT_OK = 0
 EXIT_SIMULATION_FAILED = 1
@@ -169,8 +170,9 @@ def _terrain_path(terrain: str, problems: list[str]) -> Path | None:
                             f"(e.g. {found[0]}); aop sweep takes several")
             return None
         return corpus.resolve(found[0])
-    if not Path(terrain).is_file():
-        problems.append(f"error: --terrain {terrain}: no such file")
+    why = why_not_a_file(terrain)
+    if why is not None:
+        problems.append(f"error: --terrain {terrain}: {why}")
         return None
     return Path(terrain)
 

@@ -172,11 +172,14 @@ def _sweep(specs, args: argparse.Namespace, workers: int | None) -> int:
             return report_errors(error.problems)
         if bar:
             bar.close()
-        write_to(rows, results_file)
         table = summary_table(rows)
-        if plot_file is not None:
-            from aop.sweep.plot import draw_to
-            draw_to(table, plot_file, title=f"{specs[0].name}: mean ± std over seeds and terrains")
+        try:
+            write_to(rows, results_file)
+            if plot_file is not None:
+                from aop.sweep.plot import draw_to
+                draw_to(table, plot_file, title=f"{specs[0].name}: mean ± std over seeds and terrains")
+        except OSError as error:        # a full disk: named, and no temporary left (finally below)
+            return report_errors([f"error: cannot write {error.filename}: {error.strerror or error}"])
     except KeyboardInterrupt:
         if bar:
             bar.close()

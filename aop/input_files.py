@@ -42,6 +42,22 @@ def read_input(path: str | os.PathLike[str], limit: int = DEFAULT_INPUT_LIMIT_BY
     return data
 
 
+def why_not_a_file(path: str | os.PathLike[str]) -> str | None:
+    """None if `path` is a regular file (or a link to one), else why not — "no such file", "a
+    directory", "not a regular file (a FIFO)"... — found with stat, nothing opened."""
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        return "no such file"
+    except OSError as exc:
+        return f"cannot read: {exc.strerror or exc}"
+    if stat.S_ISDIR(info.st_mode):
+        return "a directory, not a file"
+    if not stat.S_ISREG(info.st_mode):
+        return f"not a regular file ({_kind(info.st_mode)})"
+    return None
+
+
 def _kind(mode: int) -> str:
     if stat.S_ISFIFO(mode):
         return "a FIFO"
@@ -52,4 +68,4 @@ def _kind(mode: int) -> str:
     return "not a file"
 
 
-__all__ = ["DEFAULT_INPUT_LIMIT_BYTES", "InputFileError", "read_input"]
+__all__ = ["DEFAULT_INPUT_LIMIT_BYTES", "InputFileError", "read_input", "why_not_a_file"]

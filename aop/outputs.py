@@ -18,6 +18,7 @@ The rules (docs/security.md):
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import re
@@ -26,7 +27,7 @@ import stat
 import tempfile
 import time
 from pathlib import Path
-from typing import BinaryIO, Iterable, Mapping
+from typing import BinaryIO, Iterable, Iterator, Mapping
 
 # When this process started, as the file system's clock sees it: only temporaries older than this
 # (of dead processes) are stale.
@@ -187,6 +188,17 @@ class AtomicFile:
         else:
             os.close(fd)
         self._done = False
+
+    @contextlib.contextmanager
+    def filling(self) -> Iterator[Path]:
+        """For a writer that fills `tmp` by name: the temporary path, and any OSError the writer
+        raises (a full disk) re-raised naming `path`, the file the user asked for."""
+        try:
+            yield self.tmp
+        except OutputError:
+            raise
+        except OSError as error:
+            raise OSError(error.errno, error.strerror, str(self.path)) from None
 
     def commit(self) -> Path:
         """Close the stream and move the temporary file to `path` with the user's creation mode;

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from aop.cli import report_errors
+from aop.input_files import why_not_a_file
 
 EXIT_OK = 0
 EXIT_SIMULATION_FAILED = 1
@@ -137,8 +138,9 @@ def _problems(args: argparse.Namespace) -> list[str]:
         problems.append(f"error: give one system scenario TOML or .aop files, not both ({', '.join(files)})"
                         if len(tomls) < len(files) else "error: give one scenario TOML at a time")
     for f in files:
-        if not Path(f).is_file():
-            problems.append(f"error: {f}: no such file")
+        why = why_not_a_file(f)
+        if why is not None:
+            problems.append(f"error: {f}: {why}")
     problems.extend(_output_problems(argparse.Namespace(trace=args.trace, summary=args.summary, rerun=None)))
     return problems
 

@@ -5,11 +5,21 @@ summaries and error messages; an escape sequence among them could retitle the wi
 rewrite the screen. `printable` turns every C0/C1 control character (but newline, tab and the
 carriage return the progress bar draws with) and the bidirectional overrides into a visible `\\xNN`
 / `\\uNNNN` escape; `SafeStream` applies it to everything written to a text stream.
+
+A reader that stops reading (`aop run ... | head`) closes the pipe under stdout; like any Unix
+tool, the command then ends quietly: `quiet_broken_pipe` points stdout at the null device (so that
+the interpreter's last flush has nowhere to fail) and gives the status a shell reports for a tool
+ended by SIGPIPE, 141.
 """
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import Any, TextIO
+
+EXIT_BROKEN_PIPE = 141
+"""128 + SIGPIPE: what a shell reports for `yes | head`'s `yes`."""
 
 _KEEP = {"\n", "\t", "\r"}
 _BIDI = [*range(0x202A, 0x202F), *range(0x2066, 0x206A)]
@@ -34,3 +44,15 @@ class SafeStream:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._stream, name)
+
+
+def quiet_broken_pipe() -> int:
+    """stdout's reader has gone: send what is still buffered, and anything after, to the null
+    device instead of failing with BrokenPipeError; returns EXIT_BROKEN_PIPE."""
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
+    except (OSError, ValueError, AttributeError):   # stdout without a file descriptor (a test's capture)
+        pass
+    return EXIT_BROKEN_PIPE

@@ -18,6 +18,8 @@ from dataclasses import fields, is_dataclass
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
+from aop.input_files import DEFAULT_INPUT_LIMIT_BYTES, read_input
+
 from . import ast
 from .diagnostics import Diagnostic, DiagnosticError, diagnostic, sort_key
 from .parser import parse_file
@@ -37,8 +39,10 @@ MAX_TIMEOUT_S = 3600.0
 """The longest `now` timeout, and the longest period."""
 
 
-def check_files(paths: Sequence[str | Path]) -> tuple[list[ast.Program], list[Diagnostic]]:
+def check_files(paths: Sequence[str | Path], limit_bytes: int = DEFAULT_INPUT_LIMIT_BYTES,
+                ) -> tuple[list[ast.Program], list[Diagnostic]]:
     """Parse and check the files together; all diagnostics of all files, in file and line order.
+    A file larger than `limit_bytes` (a scenario's `limits.program_bytes`) is an error, not read.
 
     Returns the programs that parsed (checked or not) and the diagnostics. Never raises for bad input.
     A file named twice (by the same or another spelling of its path) is read once.
@@ -52,7 +56,7 @@ def check_files(paths: Sequence[str | Path]) -> tuple[list[ast.Program], list[Di
     unparsed_agents: set[str] = set()
     for path in paths:
         try:
-            programs.append(parse_file(path))
+            programs.append(parse_file(path, limit_bytes))
         except DiagnosticError as exc:
             by_file[str(path)].extend(exc.diagnostics)
             unparsed_agents |= _agent_names_by_scan(path)
@@ -104,8 +108,8 @@ def load_programs(paths: Sequence[str | Path]) -> list[ast.Program]:
 def _agent_names_by_scan(path: str | Path) -> set[str]:
     """Agent names in a file that did not parse, so that others naming them get no extra errors."""
     try:
-        text = Path(path).read_bytes().decode("utf-8", errors="replace")
-    except OSError:
+        text = read_input(path).decode("utf-8", errors="replace")
+    except OSError:                      # InputFileError included: a file not read is not scanned
         return set()
     return set(re.findall(r"\bagent[ \t]+([A-Za-z_][\w.&]*)", text))
 

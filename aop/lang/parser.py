@@ -20,6 +20,8 @@ from typing import Any
 from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
+from aop.input_files import DEFAULT_INPUT_LIMIT_BYTES, InputFileError, read_input
+
 from . import ast, grammar_cache
 from .diagnostics import Diagnostic, DiagnosticError, diagnostic
 from .scope import bind_names
@@ -521,11 +523,15 @@ def parse_source(text: str, path: str = "<string>") -> ast.Program:
     return ast.Program(path, tuple(agents), tuple(externs), tuple(lines))
 
 
-def parse_file(path: str | Path) -> ast.Program:
-    """Read and parse one `.aop` file; unreadable files and bad bytes are `DiagnosticError`s too."""
+def parse_file(path: str | Path, limit_bytes: int = DEFAULT_INPUT_LIMIT_BYTES) -> ast.Program:
+    """Read and parse one `.aop` file; unreadable files and bad bytes are `DiagnosticError`s too.
+    A file larger than `limit_bytes`, a device or a FIFO is refused without being read whole
+    (aop.input_files.read_input)."""
     name = str(path)
     try:
-        data = Path(path).read_bytes()
+        data = read_input(path, limit_bytes)
+    except InputFileError as exc:
+        raise DiagnosticError([_file_error(name, str(exc))]) from None
     except IsADirectoryError:
         raise DiagnosticError([_file_error(name, "is a directory, not an .aop file")]) from None
     except FileNotFoundError:

@@ -575,7 +575,7 @@ def load_programs(scenario: Scenario) -> dict[str, tuple[Any, list[str]]]:
     from aop.lang.diagnostics import DiagnosticError
 
     paths = list(dict.fromkeys(str(agent.program) for agent in scenario.agents.values()))
-    programs, diagnostics = check_files(paths)
+    programs, diagnostics = check_files(paths, scenario.limits.program_bytes)
     errors = [d for d in diagnostics if d.is_error]
     if errors:
         raise DiagnosticError(errors)

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import copy
 import importlib.resources
+import os
 import re
+import stat
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
@@ -457,6 +459,10 @@ def _faults(builder: Builder, value: object, path: KeyPath) -> object:
 
 # -- limits --------------------------------------------------------------------------------------------
 
+MAX_PROGRAM_BYTES = 64_000_000
+"""The most `limits.program_bytes` may allow (a bundled program is about 10 kB)."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class LimitsSection:
     """`[limits]`: how much one run may use, so that a bad value is an error (or a traced overflow)
@@ -472,6 +478,9 @@ class LimitsSection:
     tick_work: int = option(10_000, doc="Most rule solutions one agent tick may consider; the rest of the "
                                          "tick's rule firing is skipped and traced (tick_work_exceeded)",
                             ge=1, le=100_000_000)
+    program_bytes: int = option(DEFAULT_INPUT_LIMIT_BYTES, doc="Largest agent program (.aop file) a run reads, "
+                                                              "in bytes; a larger one is an error, not read",
+                                unit="bytes", ge=1_000, le=MAX_PROGRAM_BYTES)
 
 
 def _terrain_points(terrain: TerrainSection) -> float:
@@ -535,10 +544,24 @@ def _scale_problems(plant: object, terrain: object) -> Iterable[tuple[KeyPath, s
 
 
 def _limit_problems(values: Mapping[str, object]) -> Iterable[tuple[KeyPath, str]]:
-    """The run's size against `[limits]`: plant steps and terrain vertices."""
+    """The run's size against `[limits]`: plant steps, terrain vertices, program files."""
     limits = values.get("limits")
     if not isinstance(limits, LimitsSection):
         return
+    agents = values.get("agents")
+    for name, spec in (agents.items() if isinstance(agents, Mapping) else ()):
+        program = getattr(spec, "program", None)
+        if not isinstance(program, Path):
+            continue
+        try:
+            info = os.stat(program)        # never opened here: a FIFO would block the open
+        except OSError:
+            continue                       # the path check reports a missing file
+        if not stat.S_ISREG(info.st_mode):
+            yield ("agents", name, "program"), f"{program} is not a regular file (a device, FIFO or socket)"
+        elif info.st_size > limits.program_bytes:
+            yield ("agents", name, "program"), (f"{program} is {info.st_size} bytes, more than "
+                                                f"limits.program_bytes ({limits.program_bytes})")
     duration, plant = values.get("duration_s"), values.get("plant")
     if isinstance(duration, float) and isinstance(plant, PlantSection):
         params = plant.params

@@ -27,6 +27,7 @@ import typing
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
+from aop.input_files import why_not_a_file
 from aop.scenario.toml_locate import KeyPath, format_key_path, line_of
 
 Param = bool | int | float | str
@@ -277,7 +278,10 @@ class Builder:
         resolved = Path(value).expanduser()
         resolved = resolved if resolved.is_absolute() else self.base_dir / resolved
         if meta.get("must_exist") and not resolved.is_file():
-            return self.error(path, f"no such file {value!r} (relative paths are read from the scenario's folder)")
+            why = why_not_a_file(resolved)
+            if why == "no such file":
+                return self.error(path, f"no such file {value!r} (relative paths are read from the scenario's folder)")
+            return self.error(path, f"{value!r}: {why}")
         return resolved
 
     def convert_array(self, args: tuple[object, ...], meta: Mapping[str, object], value: object,

@@ -64,6 +64,6 @@ def draw_to(table: list[SettingSummary], output: AtomicOutput,
             axes.set_ylim(0.0, 1.05)
     runs = sum(s.runs for s in table)
     figure.suptitle(title or f"sweep of {runs} runs: mean ± std over seeds and terrains", fontsize=11)
-    with open(output.tmp, "wb") as stream:
+    with output.filling() as tmp, open(tmp, "wb") as stream:   # a full disk names the figure
         figure.savefig(stream, format="png", dpi=100)
     output.commit()

@@ -137,10 +137,11 @@ def write_results(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str
 
 def write_to(rows: Sequence[Mapping[str, Any]], output: AtomicOutput) -> None:
     """Write `rows` to the temporary file of `output` in its path's format, then commit it."""
-    if output.path.suffix.lower() == ".parquet":
-        _write_parquet(rows, output.tmp)
-    else:
-        _write_csv(rows, output.tmp)
+    with output.filling() as tmp:             # a full disk names the results file, not its temporary
+        if output.path.suffix.lower() == ".parquet":
+            _write_parquet(rows, tmp)
+        else:
+            _write_csv(rows, tmp)
     output.commit()
 
 
