@@ -152,3 +152,25 @@ def test_dev_full_as_an_output_is_refused_and_left_as_it_is(capsys):
     assert "/dev/full" in capsys.readouterr().err
     after = os.stat("/dev/full")
     assert (after.st_mode, after.st_rdev) == (before.st_mode, before.st_rdev)
+
+
+def _readme_commands() -> list[list[str]]:
+    import shlex
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    return [shlex.split(line.split("#")[0])[1:] for line in readme.splitlines()
+            if line.startswith(".venv/bin/aop ")]
+
+
+def test_every_aop_command_of_the_readme_parses_and_the_plot_line_is_titled():
+    from aop.cli import build_parser
+
+    commands = _readme_commands()
+    assert len(commands) >= 8
+    parser = build_parser()
+    for argv in commands:
+        parser.parse_args(argv)                       # a documented flag the CLI lacks raises UsageError
+    [plot] = [argv for argv in commands if argv[0] == "plot"]
+    assert "--summary" in plot                        # the summary titles the figures
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    assert ".venv/bin/rerun t.rrd" in readme          # how to open the recording
