@@ -13,13 +13,15 @@ The rules (docs/security.md):
 - a write error (a full disk) names the target, not the temporary file, and `discard` never fails;
 - temporaries of a crashed run (this host, a process that no longer exists, older than this one)
   are removed when the same target is written again;
-- `check_distinct` finds outputs that name the same file or one of the run's inputs.
+- `check_distinct` finds outputs that name the same file or one of the run's inputs;
+- `RunOutputs` is a run's trace and summary, committed together when the run succeeded.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import re
 import socket
@@ -229,6 +231,61 @@ class AtomicFile:
 
 
 # ------------------------------------------------------------------------------ several outputs
+
+class RunOutputs:
+    """The files of one run: a trace streamed while it runs and a JSON summary written at its end,
+    each an AtomicFile made at once (an unwritable path fails before the run starts) and committed
+    together by `commit(summary)` only when the run succeeded. Leaving the `with` block without
+    committing — bad input, a failure, Ctrl-C, a signal — removes both temporaries.
+
+        with RunOutputs(trace_path, summary_path) as outputs:
+            trace = Trace(stream=outputs.trace_stream)
+            ...                                        # the run
+            outputs.commit(summary)
+    """
+
+    def __init__(self, trace_path: str | os.PathLike[str] | None = None,
+                 summary_path: str | os.PathLike[str] | None = None):
+        self._files: list[AtomicFile] = []
+        try:
+            self.trace = self._add(trace_path)
+            self.summary = self._add(summary_path)
+        except BaseException:
+            self.discard()
+            raise
+
+    def _add(self, path: str | os.PathLike[str] | None) -> AtomicFile | None:
+        if path is None:
+            return None
+        output = AtomicFile(path)
+        self._files.append(output)
+        return output
+
+    @property
+    def trace_stream(self) -> BinaryIO | None:
+        """Where the trace is written as the run goes (None without a trace file)."""
+        return self.trace.file if self.trace is not None else None   # type: ignore[return-value]
+
+    def commit(self, summary: Mapping[str, object]) -> None:
+        """Write `summary` (JSON, indented, in its own key order) and move every file into place."""
+        if self.summary is not None:
+            self.summary.file.write((json.dumps(summary, indent=2) + "\n").encode("utf-8"))  # type: ignore[union-attr]
+        for output in self._files:
+            output.commit()
+        self._files.clear()
+
+    def discard(self) -> None:
+        """Remove the temporaries not yet committed; never raises."""
+        for output in self._files:
+            output.discard()
+        self._files.clear()
+
+    def __enter__(self) -> "RunOutputs":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.discard()
+
 
 def inputs_of(scenario: object) -> list[Path]:
     """The files a scenario run reads: the scenario file, its agents' programs, its terrain CSV."""

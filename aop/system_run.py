@@ -27,7 +27,7 @@ from aop.runtime.abcm import Performative
 from aop.runtime.deadlock import stuck_after_run
 from aop.runtime.errors import RuntimeModelError
 from aop.runtime.system import AgentSpec, System
-from aop.outputs import AtomicFile
+from aop.outputs import RunOutputs
 from aop.scenario.runner import (PROGRESS_INTERVAL_S, TRACE_KINDS, AgentTrace, SimulationDeadlock,
                                  _json_ready, _run_slice)
 from aop.scenario.system_schema import SystemScenario
@@ -240,33 +240,16 @@ def run_system(scenario: SystemScenario, *, trace_path: str | Path | None = None
     `build_system`, OSError for an output that cannot be written, and aop.scenario.runner's
     RunFailure (SimulationDeadlock, RunawayAgent) when the simulation fails. `schedule`: see
     `build_system`."""
-    import json
-
-    outputs: list[AtomicFile] = []
-    try:
-        trace_file = AtomicFile(trace_path) if trace_path is not None else None
-        if trace_file is not None:
-            outputs.append(trace_file)
-        summary_file = AtomicFile(summary_path) if summary_path is not None else None
-        if summary_file is not None:
-            outputs.append(summary_file)
+    with RunOutputs(trace_path, summary_path) as outputs:
         kinds = SYSTEM_TRACE_KINDS | ({"mind"} if scenario.trace_minds else set())
-        trace = CountingTrace(stream=trace_file.file if trace_file else None, keep=keep_trace,
-                              kinds=frozenset(kinds))
+        trace = CountingTrace(stream=outputs.trace_stream, keep=keep_trace, kinds=frozenset(kinds))
         built = build_system(scenario, trace, schedule)
         wall_start = time.perf_counter()
         _run_kernel(built, progress, wall_start)
         wall = time.perf_counter() - wall_start
         summary = summarize_system(built, trace, wall)
-        if summary_file is not None:
-            summary_file.file.write((json.dumps(summary, indent=2) + "\n").encode("utf-8"))
-        for output in outputs:
-            output.commit()
-        outputs.clear()
-        return SystemRunResult(summary, built.system, built, trace)
-    finally:
-        for output in outputs:
-            output.discard()
+        outputs.commit(summary)
+    return SystemRunResult(summary, built.system, built, trace)
 
 
 def _run_kernel(built: BuiltAgentSystem, progress, wall_start: float) -> None:

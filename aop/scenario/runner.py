@@ -18,7 +18,6 @@ not even a partial trace — and an older file of the same name is kept.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -28,7 +27,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from aop.outputs import AtomicFile as _AtomicFile, OutputWriteError
+from aop.outputs import OutputWriteError, RunOutputs
 from aop.runtime import StopReason, Trace
 from aop.runtime.deadlock import stuck_after_run
 from aop.scenario import metrics
@@ -133,35 +132,23 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
     scenario's [[faults]] (FaultSpecError when bad). Raises SimulationDeadlock on a deadlock,
     RunawayAgent on a runaway action, RunFailure on another process failure (all RunFailure).
     """
-    outputs: list[_AtomicFile] = []
     try:
-        trace_file = _AtomicFile(trace_path) if trace_path is not None else None
-        if trace_file is not None:
-            outputs.append(trace_file)
-        summary_file = _AtomicFile(summary_path) if summary_path is not None else None
-        if summary_file is not None:
-            outputs.append(summary_file)
-        trace = AgentTrace(stream=trace_file.file if trace_file else None, keep=keep_trace)
-        built = build(scenario, trace, faults)
-        if recorder is not None:
-            recorder.attach(built)
-        wall_start = time.perf_counter()
-        _run_kernel(built, progress, wall_start)
-        wall = time.perf_counter() - wall_start
-        summary = summarize_run(built, trace, wall)
-        if summary_file is not None:
-            summary_file.file.write((json.dumps(summary, indent=2, sort_keys=False) + "\n").encode("utf-8"))
-        for output in outputs:
-            output.commit()
-        outputs.clear()
+        with RunOutputs(trace_path, summary_path) as outputs:
+            trace = AgentTrace(stream=outputs.trace_stream, keep=keep_trace)
+            built = build(scenario, trace, faults)
+            if recorder is not None:
+                recorder.attach(built)
+            wall_start = time.perf_counter()
+            _run_kernel(built, progress, wall_start)
+            wall = time.perf_counter() - wall_start
+            summary = summarize_run(built, trace, wall)
+            outputs.commit(summary)
         if recorder is not None:
             recorder.close()
             recorder = None
         pilot = built.pilot
         return RunResult(summary, built.world.trajectory(), list(pilot.states) if pilot else [], built, trace)
     finally:
-        for output in outputs:
-            output.discard()
         if recorder is not None:
             recorder.abort()
 
