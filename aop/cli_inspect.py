@@ -35,18 +35,13 @@ def register(subparsers) -> None:
 def inspect_command(args: argparse.Namespace) -> int:
     """Run `aop inspect` with parsed `args`; returns the exit status."""
     from aop.inspection import InspectError, agents_in, mind_at, read_trace
-    from aop.scenario.system_schema import parse_time
+    from aop.system_cli import time_flag
 
     at = None
     if args.at is not None:
-        text = args.at
-        try:
-            value: object = float(text)
-        except ValueError:
-            value = text
-        at = parse_time(value)
+        at = time_flag(args.at)
         if at is None or at < 0:
-            return report_errors([f"error: --at {text}: expected a time >= 0 (seconds, or \"2 min\")"])
+            return report_errors([f"error: --at {args.at}: expected a time >= 0 (seconds, or \"2 min\")"])
     try:
         events = read_trace(args.trace)
         names = args.agent or agents_in(events)

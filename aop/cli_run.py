@@ -209,7 +209,7 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
     from aop.lang.diagnostics import DiagnosticError
     from aop.scenario.faults import FaultSpecError
     from aop.scenario.progress import ProgressBar
-    from aop.scenario.runner import PlantDiverged, RunawayAgent, RunFailure, SimulationDeadlock, run_scenario
+    from aop.scenario.runner import RunFailure, run_scenario
 
     bar = ProgressBar(sys.stderr, f"{scenario.name} ") if not args.no_progress and sys.stderr.isatty() else None
     recorder = None
@@ -227,16 +227,7 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
     except RunFailure as error:
         if bar:
             bar.close()
-        lines = error.report.splitlines()
-        print(f"error: {lines[0]}", file=sys.stderr)
-        for line in lines[1:]:
-            print(f"  {line}", file=sys.stderr)
-        print("error: no output file was written", file=sys.stderr)
-        if isinstance(error, SimulationDeadlock):
-            return EXIT_DEADLOCK
-        if isinstance(error, PlantDiverged):
-            return EXIT_DIVERGED
-        return EXIT_RUNAWAY if isinstance(error, RunawayAgent) else EXIT_SIMULATION_FAILED
+        return report_run_failure(error)
     except KeyboardInterrupt:
         if bar:
             bar.close()
@@ -269,6 +260,24 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
         if not open_viewer(args.rerun):
             print(f"note: no display here; open the recording with: rerun {args.rerun}", file=sys.stderr)
     return EXIT_OK
+
+
+def report_run_failure(error: Exception) -> int:
+    """Print a failed simulation's report (a RunFailure: first line as `error:`, the rest indented,
+    then that no output was written) on stderr; returns its exit status (3 deadlock, 4 runaway,
+    5 diverged, 1 otherwise). Shared by vehicle and agent-system runs."""
+    from aop.scenario.runner import PlantDiverged, RunawayAgent, SimulationDeadlock
+
+    lines = error.report.splitlines()            # type: ignore[attr-defined]
+    print(f"error: {lines[0]}", file=sys.stderr)
+    for line in lines[1:]:
+        print(f"  {line}", file=sys.stderr)
+    print("error: no output file was written", file=sys.stderr)
+    if isinstance(error, SimulationDeadlock):
+        return EXIT_DEADLOCK
+    if isinstance(error, PlantDiverged):
+        return EXIT_DIVERGED
+    return EXIT_RUNAWAY if isinstance(error, RunawayAgent) else EXIT_SIMULATION_FAILED
 
 
 def _number(value, spec: str) -> str:

@@ -78,18 +78,24 @@ def not_a_vehicle_scenario(path: str, command: str) -> str | None:
     return None
 
 
-def _duration(value: object) -> tuple[float | None, str | None]:
-    """--duration as seconds, or the problem with it (the vehicle runs' `course` does not apply)."""
+def time_flag(text: str) -> float | None:
+    """A time given on the command line — seconds (`90`, `1e3`) or with a unit (`2 min`, `07:30`) —
+    in seconds, or None when it is not one (aop.scenario.system_schema.parse_time)."""
     from aop.scenario.system_schema import parse_time
 
+    value: object = text
+    try:
+        value = float(text)
+    except ValueError:
+        pass
+    return parse_time(value)
+
+
+def _duration(value: object) -> tuple[float | None, str | None]:
+    """--duration as seconds, or the problem with it (the vehicle runs' `course` does not apply)."""
     if value is None:
         return None, None
-    if isinstance(value, str):
-        try:
-            value = float(value)
-        except ValueError:
-            pass
-    seconds = parse_time(value)
+    seconds = time_flag(str(value))
     if seconds is not None and seconds > 0:
         return seconds, None
     if value == "course":
@@ -186,8 +192,9 @@ def run_system_command(args: argparse.Namespace) -> int:
 
 
 def _run(scenario, args: argparse.Namespace) -> int:
+    from aop.cli_run import report_run_failure
     from aop.scenario.progress import ProgressBar
-    from aop.scenario.runner import RunawayAgent, RunFailure, SimulationDeadlock
+    from aop.scenario.runner import RunFailure
     from aop.system_run import run_system
 
     from aop.runtime.errors import ProcessFailed
@@ -211,14 +218,7 @@ def _run(scenario, args: argparse.Namespace) -> int:
         cause = getattr(error.__cause__, "original", None) if isinstance(error.__cause__, ProcessFailed) else None
         if isinstance(cause, ScheduleError):
             return report_errors([f"error: --schedule {cause}; no output file was written"])
-        lines = error.report.splitlines()
-        print(f"error: {lines[0]}", file=sys.stderr)
-        for line in lines[1:]:
-            print(f"  {line}", file=sys.stderr)
-        print("error: no output file was written", file=sys.stderr)
-        if isinstance(error, SimulationDeadlock):
-            return EXIT_DEADLOCK
-        return EXIT_RUNAWAY if isinstance(error, RunawayAgent) else EXIT_SIMULATION_FAILED
+        return report_run_failure(error)
     except KeyboardInterrupt:
         print("error: interrupted; no output file was written", file=sys.stderr)
         return EXIT_INTERRUPTED
