@@ -174,3 +174,24 @@ def test_every_aop_command_of_the_readme_parses_and_the_plot_line_is_titled():
     assert "--summary" in plot                        # the summary titles the figures
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     assert ".venv/bin/rerun t.rrd" in readme          # how to open the recording
+
+
+def test_a_full_disk_under_aop_plot_names_the_png_and_leaves_nothing(tmp_path, capsys, monkeypatch):
+    from matplotlib.figure import Figure
+
+    trace = tmp_path / "t.jsonl"
+    assert main(["run", "tank-test1", "--duration", "2", "--no-progress", "--trace", str(trace)]) == 0
+    capsys.readouterr()
+
+    def savefig_on_a_full_disk(self, fname, **kwargs):     # what the PNG writer raises there
+        Path(fname).write_bytes(b"\x89PNG partial")
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(fname))
+
+    monkeypatch.setattr(Figure, "savefig", savefig_on_a_full_disk)
+    out = tmp_path / "figures"
+    out.mkdir()
+    assert main(["plot", str(trace), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.startswith(f"error: cannot write {out}/t-")
+    assert err.rstrip().endswith(".png: No space left on device")
+    assert list(out.iterdir()) == []

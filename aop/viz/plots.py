@@ -320,7 +320,8 @@ def _render_png(fig, path: Path) -> AtomicFile:
     FigureCanvasAgg(fig)
     output = AtomicFile(path, stream=False)
     try:
-        fig.savefig(output.tmp, format="png")
+        with output.filling() as tmp:       # a full disk names the PNG, not its temporary
+            fig.savefig(tmp, format="png")
     except BaseException:
         output.discard()
         raise
