@@ -173,11 +173,14 @@ def _sweep(specs, args: argparse.Namespace, workers: int | None) -> int:
         if bar:
             bar.close()
         table = summary_table(rows)
-        try:
-            write_to(rows, results_file)
+        try:                            # both files written, then both moved into place: all or none
+            write_to(rows, results_file, commit=False)
             if plot_file is not None:
                 from aop.sweep.plot import draw_to
-                draw_to(table, plot_file, title=f"{specs[0].name}: mean ± std over seeds and terrains")
+                draw_to(table, plot_file, title=f"{specs[0].name}: mean ± std over seeds and terrains",
+                        commit=False)
+            for output in outputs:
+                output.commit()
         except OSError as error:        # a full disk: named, and no temporary left (finally below)
             return report_errors([f"error: cannot write {error.filename}: {error.strerror or error}"])
     except KeyboardInterrupt:

@@ -195,3 +195,18 @@ def test_a_full_disk_under_aop_plot_names_the_png_and_leaves_nothing(tmp_path, c
     assert "Traceback" not in err and err.startswith(f"error: cannot write {out}/t-")
     assert err.rstrip().endswith(".png: No space left on device")
     assert list(out.iterdir()) == []
+
+
+def test_a_sweep_whose_plot_cannot_be_written_leaves_no_results_either(tmp_path, capsys, monkeypatch):
+    from matplotlib.figure import Figure
+
+    def savefig_on_a_full_disk(self, fname, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), getattr(fname, "name", str(fname)))
+
+    monkeypatch.setattr(Figure, "savefig", savefig_on_a_full_disk)
+    status = main(["sweep", "tank-test1", "--seeds", "0", "--duration", "1", "--workers", "1",
+                   "--out", str(tmp_path / "r.csv"), "--plot", str(tmp_path / "p.png"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert status == 2 and "Traceback" not in err, err
+    assert f"error: cannot write {tmp_path / 'p.png'}: No space left on device" in err
+    assert list(tmp_path.iterdir()) == []                  # the results are not left without their plot

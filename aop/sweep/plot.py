@@ -33,8 +33,9 @@ def plot_summary(table: list[SettingSummary], path: str | os.PathLike[str],
 
 
 def draw_to(table: list[SettingSummary], output: AtomicOutput,
-            metrics: tuple[str, ...] = TABLE_METRICS, title: str = "") -> None:
-    """Draw `table` into the temporary file of `output` as a PNG, then commit it."""
+            metrics: tuple[str, ...] = TABLE_METRICS, title: str = "", *, commit: bool = True) -> None:
+    """Draw `table` into the temporary file of `output` as a PNG, then commit it (unless
+    `commit=False`: the caller commits it with other outputs, all or none)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -66,4 +67,5 @@ def draw_to(table: list[SettingSummary], output: AtomicOutput,
     figure.suptitle(title or f"sweep of {runs} runs: mean ± std over seeds and terrains", fontsize=11)
     with output.filling() as tmp, open(tmp, "wb") as stream:   # a full disk names the figure
         figure.savefig(stream, format="png", dpi=100)
-    output.commit()
+    if commit:
+        output.commit()

@@ -135,14 +135,16 @@ def write_results(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str
     return output.path
 
 
-def write_to(rows: Sequence[Mapping[str, Any]], output: AtomicOutput) -> None:
-    """Write `rows` to the temporary file of `output` in its path's format, then commit it."""
+def write_to(rows: Sequence[Mapping[str, Any]], output: AtomicOutput, *, commit: bool = True) -> None:
+    """Write `rows` to the temporary file of `output` in its path's format, then commit it (unless
+    `commit=False`: the caller commits it with other outputs, all or none)."""
     with output.filling() as tmp:             # a full disk names the results file, not its temporary
         if output.path.suffix.lower() == ".parquet":
             _write_parquet(rows, tmp)
         else:
             _write_csv(rows, tmp)
-    output.commit()
+    if commit:
+        output.commit()
 
 
 def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
