@@ -49,9 +49,9 @@ from dataclasses import dataclass, replace
 from typing import Any, Callable, Generator
 
 from .channels import Input, Timeout, after, alt, halt
+from .deadlock import NowWaits
 from .errors import RuntimeModelError
 from .kernel import Kernel
-from .deadlock import NowWaits
 from .links import payload_bytes
 from .processors import HIGH
 

@@ -245,8 +245,10 @@ class NowWaits:
 
     AgentPort.ask calls `begin` before its message leaves, `check` once it has left (and yields
     halt() when that returns a report) and `end` when the wait is over; AgentPort.reply calls
-    `answered`. Cost: a dict update per now-type
-    send, and a walk along the chain of waiting agents (no longer than the number of agents)."""
+    `answered`. A port's wait is taken as its agent's: the interpreter guarantees that an agent
+    waiting in a now-type send sends nothing else (a Python user of AgentPort answering from a
+    second process while the first waits would be reported). Future-type waits are not followed.
+    Cost: a dict update per now-type send and a walk no longer than the number of agents."""
 
     def __init__(self, kernel: Kernel):
         self.kernel = kernel
