@@ -47,9 +47,12 @@ TRANSITIONS: Mapping[tuple[str, int], str] = MappingProxyType({
     # reference without nearing it): the paper is silent; we return to q0, the final state.
     (_q1, 1): _q1, (_q1, 2): _q2, (_q1, 3): _q3, (_q1, 4): _q0, (_q1, 5): _q3,
     # q2: "the same course of actions followed at the survey state": 3, 5 → q3; 2 keeps attention
-    # (the reference is updated again). Silent in the text, our choices: a new far obstacle that the
-    # map does not clear (1) reopens the survey; passing the reference (4) ends it in q0.
-    (_q2, 1): _q1, (_q2, 2): _q2, (_q2, 3): _q3, (_q2, 4): _q0, (_q2, 5): _q3,
+    # (the reference is updated again); 1 keeps it as it keeps the survey ("while new obstacles are
+    # detected ... at distances greater than the limit, this state is maintained"). Returning to q1
+    # on 1 reopened the survey on the very hill it had just cleared (the forward beam back at 90°
+    # sees it again): tank test 7 entered the valley on 9 of seeds 0-19, on 15 with q2 kept.
+    # Silent in the text, our choice: passing the reference (4) ends it in q0.
+    (_q2, 1): _q2, (_q2, 2): _q2, (_q2, 3): _q3, (_q2, 4): _q0, (_q2, 5): _q3,
     # q3: "having just passed over the reference point (input 4), the pilot returns to terrain
     # following"; new obstacles (1, 5), reports (2) and nearness (3) keep the maneuver going.
     (_q3, 1): _q3, (_q3, 2): _q3, (_q3, 3): _q3, (_q3, 4): _q0, (_q3, 5): _q3,

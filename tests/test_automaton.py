@@ -17,7 +17,7 @@ def test_the_five_tuple():
 @pytest.mark.parametrize("state, symbol, target", [
     (Q0, 1, Q1), (Q0, 5, Q3), (Q0, 2, Q0), (Q0, 3, Q0), (Q0, 4, Q0),
     (Q1, 1, Q1), (Q1, 2, Q2), (Q1, 3, Q3), (Q1, 5, Q3), (Q1, 4, Q0),
-    (Q2, 2, Q2), (Q2, 1, Q1), (Q2, 3, Q3), (Q2, 5, Q3), (Q2, 4, Q0),
+    (Q2, 2, Q2), (Q2, 1, Q2), (Q2, 3, Q3), (Q2, 5, Q3), (Q2, 4, Q0),
     (Q3, 4, Q0), (Q3, 5, Q3), (Q3, 1, Q3), (Q3, 2, Q3), (Q3, 3, Q3),
 ])
 def test_paper_transitions(state, symbol, target):
@@ -28,6 +28,14 @@ def test_no_input_keeps_the_state_and_a_typical_episode_is_accepted():
     assert all(a.FIG7.step(q, a.NO_INPUT) == q for q in a.STATES)
     assert a.FIG7.run([1, 1, 2, 0, 3, 5, 4]) == [Q0, Q1, Q1, Q2, Q2, Q3, Q3, Q0]
     assert a.FIG7.accepts([5, 4]) and not a.FIG7.accepts([1, 2])
+
+
+def test_attention_is_kept_while_far_obstacles_are_seen():
+    """q2 takes "the same course of actions followed at the survey state", where input 1 keeps the
+    state: a far obstacle seen again after the survey found free space (the forward beam back at
+    90° sees the same hill) does not reopen the survey; only 3 and 5 (danger) or 4 (passed) end it."""
+    assert a.FIG7.run([1, 2, 1, 1, 2, 1]) == [Q0, Q1, Q2, Q2, Q2, Q2, Q2]
+    assert a.FIG7.run([1, 2, 1, 3]) == [Q0, Q1, Q2, Q2, Q3]
 
 
 def test_a_partial_table_is_rejected():
