@@ -55,8 +55,10 @@ class GuidanceParams:
     b1 ≥ 0, i.e. below z0). kp, kd: K_P, K_D of eq. 17. lim_factor: lim_i = lim_factor · z0 / cos a_i
     (eq. 18's beam limits, unless `lims` gives them per intermediate beam). survey_range: the forward
     range below which a detection is input 1 of Fig. 7 (the sonar's maximum range in simulation).
-    collision_range: eq. 5's and inputs 3 and 5's limit. forward_slope: eq. 5's b4 — "margin" z0/R4
-    (the pursuit variant) or "terrain" R1/R4. pitch_limit: |θref| bound (ours). trim_pitch: θ0 of
+    collision_range: eq. 5's and inputs 3 and 5's limit. forward_slope: eq. 5's b4 — "terrain" R1/R4
+    (§4.1's, "using the terrain slope as reference") or "margin" z0/R4 (§4.2's, "as in the algorithm
+    based on pursuit guidance"); None (default) takes each law's own. lims, lim_factor: per nominal
+    beam angle. pitch_limit: |θref| bound (ours). trim_pitch: θ0 of
     eq. 3. max_pitch_step: the largest change of θref from one guidance sample to the next (rad; ours,
     `limit_pitch_step`). max_speed: the carriage's transversal speed limit (§7). beam_half_width: σφ of the
     sounders (rad); the first echo of a slanted beam over a gently sloping bed comes from its edge
@@ -72,8 +74,8 @@ class GuidanceParams:
     survey_range: float
     collision_range: float
     lim_factor: float = 1.5
-    lims: tuple[float, ...] | None = None
-    forward_slope: ForwardSlope = "margin"
+    lims: tuple[float | None, ...] | None = None   # per intermediate beam in increasing angle; None: derived
+    forward_slope: ForwardSlope | None = None
     pitch_limit: float = math.radians(30.0)
     trim_pitch: float = 0.0
     max_pitch_step: float = math.inf
@@ -95,8 +97,15 @@ class GuidanceParams:
             raise ValueError("eq. 8 needs k >= 1")
         if self.collision_range > self.survey_range:
             raise ValueError("collision_range must not exceed survey_range")
-        if self.forward_slope not in ("margin", "terrain"):
+        if self.forward_slope not in (None, "margin", "terrain"):
             raise ValueError("forward_slope must be 'margin' or 'terrain'")
+
+    def eq5_slope(self, law: str) -> ForwardSlope:
+        """Eq. 5's b4 for `law` ("tf1": R1/R4 of §4.1, "pursuit": z0/R4 of §4.2) unless forward_slope
+        says otherwise."""
+        if self.forward_slope is not None:
+            return self.forward_slope
+        return "terrain" if law == "tf1" else "margin"
 
     def effective_angles(self, angles: np.ndarray) -> np.ndarray:
         """The fan's angles (rad, down first, forward last) with the intermediate beams at a − σφ."""
@@ -105,11 +114,14 @@ class GuidanceParams:
         return angles
 
     def beam_limits(self, angles: np.ndarray) -> np.ndarray:
-        """lim_i of eq. 18 for beams at body angles `angles` (rad): given, or lim_factor·z0/cos a_i."""
-        angles = np.asarray(angles, dtype=float)
-        if self.lims is not None:
-            return np.broadcast_to(np.asarray(self.lims, dtype=float), angles.shape)
-        return self.lim_factor * self.z0 / np.cos(angles)
+        """lim_i of eq. 18 for beams at *nominal* body angles `angles` (rad): given, or
+        lim_factor·z0/cos a_i ("both beams should be considered only when the vehicle is near to the
+        required altitude": the beam's z projection within lim_factor·z0)."""
+        angles = np.asarray(angles, dtype=float).reshape(-1)
+        derived = self.lim_factor * self.z0 / np.cos(angles)
+        given = self.lims or ()
+        return np.array([given[i] if i < len(given) and given[i] is not None else derived[i]
+                         for i in range(angles.size)], dtype=float)
 
 
 # Derived in docs/guidance.md from the linearised guidance + autopilot + vehicle loop
@@ -227,14 +239,19 @@ class Fan:
     ranges: np.ndarray
     angles: np.ndarray
     forward_echo: bool = True
+    nominal: np.ndarray | None = None     # the mount angles (rad) before the edge correction
 
     def __post_init__(self) -> None:
         ranges = np.asarray(self.ranges, dtype=float).reshape(-1)
         angles = np.asarray(self.angles, dtype=float).reshape(-1)
         if ranges.size < 2 or ranges.size != angles.size:
             raise ValueError("a fan needs at least the downward and the forward beam")
+        nominal = angles if self.nominal is None else np.asarray(self.nominal, dtype=float).reshape(-1)
+        if nominal.size != angles.size:
+            raise ValueError("a fan's nominal angles must match its beams")
         object.__setattr__(self, "ranges", ranges)
         object.__setattr__(self, "angles", angles)
+        object.__setattr__(self, "nominal", nominal)
 
     @property
     def r1(self) -> float:
@@ -274,11 +291,11 @@ def first_version(fan: Fan, params: GuidanceParams) -> LawOutput:
     b1 (eq. 4); the slopes b_i (eq. 1) of the beams ahead are used only when their echo's z
     projection is below z0 (the restrictive criterion); then Δθ = max{k b1, max b_i} (eqs. 6–7, with
     the frames reconciled as in the module doc) with k = k_below if b1 ≥ 0 else 1 (eq. 8); else
-    Δθ = b1. R4 < limit overrides with eq. 5.
+    Δθ = b1. R4 < limit overrides with eq. 5, b4 = R1/R4 (§4.1's "terrain slope as reference").
     """
     b1 = altitude_los(fan.r1, params.z0, params.preview)
     if forward_blocked(fan, params):
-        return LawOutput(forward_override(fan.r1, fan.forward, params.z0, params.forward_slope),
+        return LawOutput(forward_override(fan.r1, fan.forward, params.z0, params.eq5_slope("tf1")),
                          b1, 0.0, 0.0, True)
     # b2, b3 of eq. 1: slopes ending at the intermediate beams (the forward beam has eq. 5).
     slopes = adjacent_slopes(fan.ranges[:-1], fan.angles[:-1])
@@ -301,10 +318,10 @@ def pursuit(fan: Fan, params: GuidanceParams, alpha: float) -> LawOutput:
     """
     sigma0 = altitude_los(fan.r1, params.z0, params.preview)
     if forward_blocked(fan, params):
-        return LawOutput(forward_override(fan.r1, fan.forward, params.z0, params.forward_slope),
+        return LawOutput(forward_override(fan.r1, fan.forward, params.z0, params.eq5_slope("pursuit")),
                          sigma0, 0.0, alpha, True)
     ranges, angles = fan.middle
-    lims = params.beam_limits(angles)
+    lims = params.beam_limits(fan.nominal[1:-1])
     terms = []
     if ranges.size >= 1 and ranges[0] <= lims[0]:
         terms.append(float(adjacent_slopes(fan.ranges[:2], fan.angles[:2])[0]))       # b2
@@ -524,9 +541,10 @@ class PilotLaws:
     def fan(self, percept: Percept) -> Fan:
         """The law's fan (down, middle…, forward) at the nominal angles, edge-corrected (GuidanceParams)."""
         order = list(self.layout.fan_indices)
-        angles = self.params.effective_angles(np.radians([self.layout.nominal_deg[i] for i in order]))
-        return Fan(np.asarray(percept.ranges, float)[order], angles,
-                   bool(np.asarray(percept.echo)[self.layout.forward]) and self.forward_looking(percept))
+        nominal = np.radians([self.layout.nominal_deg[i] for i in order])
+        return Fan(np.asarray(percept.ranges, float)[order], self.params.effective_angles(nominal),
+                   bool(np.asarray(percept.echo)[self.layout.forward]) and self.forward_looking(percept),
+                   nominal)
 
     def forward_looking(self, percept: Percept) -> bool:
         """The forward beam is at its nominal angle (within 1°): it sees obstacles ahead."""

@@ -79,11 +79,14 @@ def test_eq5_override_when_forward_range_is_below_the_limit():
     fan = g.Fan(np.append(flat_ranges(10.0)[:3], 20.0), ANGLES, forward_echo=True)
     assert g.pursuit(fan, p, 0.0).override and g.pursuit(fan, p, 0.0).delta == pytest.approx(math.atan(10 / 20))
     assert g.first_version(fan, p).delta == pytest.approx(math.atan(10 / 20))
-    # R1 = 6 m ≠ z0 = 10 m tells the two readings of b4 apart: z0 / R4 ("margin") or R1 / R4 ("terrain").
+    # R1 = 6 m ≠ z0 = 10 m tells the two readings of b4 apart: §4.1's first version takes R1 / R4
+    # ("using the terrain slope as reference"), §4.2's pursuit z0 / R4; forward_slope overrides both.
     low = g.Fan(np.append(flat_ranges(6.0)[:3], 20.0), ANGLES, forward_echo=True)
-    assert g.first_version(low, p).delta == pytest.approx(math.atan(10.0 / 20.0))
-    terrain = g.first_version(low, params(forward_slope="terrain"))
-    assert terrain.override and terrain.delta == pytest.approx(math.atan(6.0 / 20.0))
+    first = g.first_version(low, p)
+    assert first.override and first.delta == pytest.approx(math.atan(6.0 / 20.0))
+    assert g.pursuit(low, p, 0.0).delta == pytest.approx(math.atan(10.0 / 20.0))
+    assert g.first_version(low, params(forward_slope="margin")).delta == pytest.approx(math.atan(10.0 / 20.0))
+    assert g.pursuit(low, params(forward_slope="terrain"), 0.0).delta == pytest.approx(math.atan(6.0 / 20.0))
     far = g.Fan(np.append(flat_ranges(10.0)[:3], 30.0), ANGLES, forward_echo=True)
     assert not g.pursuit(far, p, 0.0).override
 
@@ -130,6 +133,22 @@ def test_effective_angles_shift_only_the_intermediate_beams():
 def test_default_lims_follow_z0_and_beam_angle():
     p = params()
     np.testing.assert_allclose(p.beam_limits(ANGLES[1:3]), 1.5 * 10 / np.cos(ANGLES[1:3]))
+    # a given limit per beam, the missing ones derived
+    np.testing.assert_allclose(params(lims=(12.0, None)).beam_limits(ANGLES[1:3]), [12.0, 30.0])
+
+
+def test_pursuit_takes_its_beam_limits_at_the_nominal_angle_not_the_edge_corrected_one():
+    """The 60° beam at 25 m: inside lim3 = 1.5 z0 / cos 60° = 30 m, outside 1.5 z0 / cos 55° = 26.2 m
+    — the derived limit must belong to the mount angle, whatever eq. 2's edge correction does."""
+    p = g.simulation()                           # σφ = 5°: eq. 2 places the 60° echo at 55°
+    laws = g.PilotLaws(p, g.BeamLayout.from_angles([0.0, 30.0, 60.0, 90.0]), "pursuit", "vehicle", 1.0)
+    r = np.array([10.0, 40.0, 25.0, 50.0])       # the 30° beam beyond lim2 (17.3 m): b'3 alone
+    percept = g.Percept(0.0, 0.0, 0.0, 0.0, r, np.array([True, True, True, False]), np.degrees(ANGLES))
+    fan = laws.fan(percept)
+    np.testing.assert_allclose(fan.nominal, ANGLES)
+    out = g.pursuit(fan, p, 0.0)
+    expected = float(g.slopes_from_below(10.0, r[2:3], fan.angles[2:3])[0])
+    assert out.slope == pytest.approx(expected) and out.slope != 0.0
 
 
 def test_simulation_lambda_has_the_documented_margin_over_the_stability_minimum():
@@ -179,3 +198,35 @@ def test_eq1_with_echoes_at_the_same_x_is_a_vertical_slope_without_division_warn
         warnings.simplefilter("error")
         b = g.adjacent_slopes(np.array([10.0, 4.0]), np.array([0.0, 0.0]))
     assert b[0] == pytest.approx(math.pi / 2)       # the second echo 6 m higher: a wall rising ahead
+
+
+# ------------------------------------------------------------- the scenario's guidance constants
+
+def _built_params(name: str, **overrides):
+    from aop.scenario import load
+    from aop.scenario.runner import run_scenario
+
+    scenario = load(name).with_overrides({"duration_s": 0.5, **overrides})
+    return run_scenario(scenario).built.pilot.laws.params
+
+
+def test_lim2_belongs_to_the_tanks_45_degree_beam_and_a_limit_without_a_beam_is_an_error():
+    from aop.scenario.build import RunInputError
+
+    assert _built_params("tank-test2", **{"guidance.lim2_m": 4.0}).lims == (4.0,)
+    assert _built_params("tank-test2").lims is None          # derived: 1.5 z0 / cos 45°
+    with pytest.raises(RunInputError, match=r"guidance\.lim3_m: the sonar has 1 intermediate beam\(s\) \(45°\)"):
+        _built_params("tank-test2", **{"guidance.lim3_m": 9.0})
+    with pytest.raises(RunInputError, match=r"guidance\.lim2_m: the sonar has 0 intermediate beam"):
+        _built_params("tank-test1", **{"guidance.lim2_m": 5.2})
+
+
+def test_the_pitch_step_is_given_in_degrees_and_the_old_radian_key_names_the_new_one():
+    from aop.scenario import ScenarioError, load
+
+    assert _built_params("sim-steep-pursuit").max_pitch_step == pytest.approx(g.SIM_MAX_PITCH_STEP)
+    assert _built_params("sim-steep-pursuit", **{"guidance.max_pitch_step_deg": 5.0}).max_pitch_step \
+        == pytest.approx(math.radians(5.0))
+    with pytest.raises(ScenarioError, match=r"guidance\.params\.max_pitch_step: renamed: give "
+                                            r"guidance\.max_pitch_step_deg \(degrees"):
+        load("sim-steep-pursuit").with_overrides({"guidance.params": {"max_pitch_step": 0.17}})

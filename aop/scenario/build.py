@@ -628,8 +628,10 @@ def _check_send_targets(scenario: Scenario, programs: dict[str, tuple[Any, list[
 
 
 def guidance_params(scenario: Scenario, layout: Any, speed: float, trim_pitch: float):
-    """The laws' GuidanceParams from `[guidance]` (agents/guidance.py); eq. 18's lim2, lim3 apply
-    to the 30° and 60° beams of Fig. 3, any other intermediate beam gets lim = 1.5·z0/cos a."""
+    """The laws' GuidanceParams from `[guidance]` (agents/guidance.py). Eq. 18's lim2 and lim3
+    belong to the intermediate beams in increasing angle (Fig. 3's 30° and 60°; the tank's 45° beam
+    has lim2 alone); a beam without one gets lim = 1.5·z0/cos a. A limit for a beam the sonar does
+    not have is an error, not silently dropped."""
     from aop.agents.guidance import GuidanceParams
 
     g = scenario.guidance
@@ -638,8 +640,17 @@ def guidance_params(scenario: Scenario, layout: Any, speed: float, trim_pitch: f
     values: dict[str, Any] = dict(z0=g.z0_m, preview=g.lambda_m, k_below=g.k, kp=g.kp, kd=g.kd,
                                   survey_range=g.limit_survey_m, collision_range=g.limit_collision_m,
                                   trim_pitch=trim_pitch)
-    if middle == [30.0, 60.0]:
-        values["lims"] = (g.lim2_m, g.lim3_m)
+    given = (g.lim2_m, g.lim3_m)
+    for i, lim in enumerate(given):
+        if lim is not None and i >= len(middle):
+            beams = ", ".join(f"{a:g}°" for a in middle) or "none"
+            raise _problem(scenario, ("guidance", f"lim{i + 2}_m"),
+                           f"the sonar has {len(middle)} intermediate beam(s) ({beams}): lim{i + 2} of eq. 18 "
+                           "has no beam to apply to; remove it")
+    if any(lim is not None for lim in given):
+        values["lims"] = given[:len(middle)]
+    if g.max_pitch_step_deg is not None:
+        values["max_pitch_step"] = math.radians(g.max_pitch_step_deg)
     if scenario.plant.kind == "carriage":
         limit = scenario.plant.params.transversal_limit_m_s
         values.update(max_speed=limit, pitch_limit=math.atan(limit / speed))

@@ -289,6 +289,10 @@ class NavigationSection:
 
 # -- guidance and mapper ---------------------------------------------------------------------------------
 
+# guidance.params keys that became [guidance] keys with a unit in their names: (old, new, how to convert)
+RENAMED_GUIDANCE_PARAMS = (("max_pitch_step", "max_pitch_step_deg", "degrees: 10 for 0.174533 rad"),)
+
+
 @dataclass(frozen=True, kw_only=True)
 class GuidanceSection:
     """`[guidance]`: the pilot's guidance law (sections 4.1–4.3) and its constants."""
@@ -303,12 +307,21 @@ class GuidanceSection:
     k: float = option(1.0, doc="Gain k >= 1 on b1 below z0 (eq. 7)", ge=1)
     kp: float = option(1.0, doc="Proportional gain K_P of eq. 17", ge=0)
     kd: float = option(0.5, doc="Lead gain K_D of eq. 17", ge=0)
-    lim2_m: float = option(5.2, doc="Range limit lim2 of the 30-degree beam (eq. 18)", unit="m", gt=0)
-    lim3_m: float = option(9.0, doc="Range limit lim3 of the 60-degree beam (eq. 18)", unit="m", gt=0)
+    lim2_m: float | None = option(None, doc="Range limit lim2 of eq. 18 for the first intermediate beam "
+                                  "(the 30-degree beam; the tank's 45-degree one); none: 1.5 z0 / cos a",
+                                  unit="m", gt=0)
+    lim3_m: float | None = option(None, doc="Range limit lim3 of eq. 18 for the second intermediate beam "
+                                  "(the 60-degree beam); none: 1.5 z0 / cos a", unit="m", gt=0)
+    max_pitch_step_deg: float | None = option(None, doc="Largest change of the pitch command from one "
+                                              "guidance sample to the next (vehicle; none: unbounded)",
+                                              unit="deg", gt=0, le=180)
     params: Mapping[str, Param] = _params("Further guidance constants")
 
     @classmethod
     def invariants(cls, values: Mapping[str, object]) -> Iterable[tuple[KeyPath, str]]:
+        for old, new, scale in RENAMED_GUIDANCE_PARAMS:
+            if old in (values.get("params") or {}):
+                yield ("params", old), f"renamed: give guidance.{new} ({scale})"
         survey, collision = values.get("limit_survey_m"), values.get("limit_collision_m")
         if survey is not None and collision is not None and collision > survey:
             yield ("limit_collision_m",), f"must not exceed limit_survey_m ({survey:g} m): collision avoidance " \
