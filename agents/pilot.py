@@ -7,7 +7,8 @@ the mapper, the degraded mode without it, emerging and cruising. These functions
 - *sense*: `perceive` turns the sonar `data` into numeric beliefs — the forward beam's range and
   whether it looks forward, the forward obstacle's point and the line of sight (LOS) to it, the
   distance to the reference point the mind holds, whether it has been passed and the LOS to it,
-  whether the bed is within range, how long a beam has repeated the very same echo, how long the
+  whether the downward or an intermediate beam echoes and how far the downward beam reaches, how
+  long a beam has repeated the very same echo, how long the
   downward beam missed its echo within the stale limit, when the newest ping came and where the
   vehicle was (`ping`, `sample(t, x, z)`); `read.answer` turns
   the mapper's answer into `mapper.free`, `mapper.point` and the LOS to it;
@@ -191,7 +192,9 @@ def perceive(ctx) -> bool:
             _drop(ctx, fact)
     echo = np.asarray(data.echo)
     bed = [i for i in (laws.layout.down, *laws.layout.middle)]
-    _set(ctx, "bottom.in.range", bool(echo[bed].any()))
+    _set(ctx, "bed.echo", bool(echo[bed].any()))
+    # how far the downward beam reaches (the range it reports when it hears nothing)
+    _set(ctx, "down.reach", float(data.max_range[laws.layout.down]))
     _set(ctx, "beam.frozen.s", float(_frozen(env, data)[1]))
     _set(ctx, "down.misses", float(len(env.down_misses)))
     return True

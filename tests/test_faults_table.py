@@ -41,8 +41,8 @@ def committed_cells(which: int = 0) -> dict[tuple[str, str], str]:
 # The faults of issue 18 the vehicle must survive (findings 8 and 9); "pings lost" (half of all
 # pings, the whole run) is measured too but tests the guidance laws, not the safety layer.
 MUST_SURVIVE = ("late first ping", "pilot killed", "sonar op. killed", "sonar→pilot lost", "beam 0 stuck",
-                "beam 90 stuck", "combined")
-# "beam 0 dropout" is survived everywhere but in the tank (docs/faults.md, Limitations): held below
+                "beam 0 dropout", "beam 90 stuck", "combined")
+# "beam 90 dropout" is not survived (docs/faults.md, Limitations): held below
 
 
 def test_the_committed_tables_have_every_scenario_and_fault():
@@ -67,13 +67,13 @@ def test_the_documented_limit_holds_a_forward_beam_dropout_is_not_survived():
     assert any("collided" in value for value in column)
 
 
-def test_a_downward_beam_dropout_is_survived_but_in_the_tank_as_documented():
-    # docs/faults.md: the tank's sonars have no intermediate beam, so a lost downward echo reads as
-    # "no bottom within range"; when the rule it needs is written, this test and the paragraph go
+def test_a_downward_beam_dropout_is_survived_everywhere():
+    # pilot.aop: a forward echo below the vehicle within the downward beam's reach puts the bed
+    # within range, so the tank's silent downward beam (no intermediate beam to tell) is lost data
+    # and the pilot emerges instead of cruising into the hill
     column = {scenario: value for (scenario, label), value in committed_cells().items()
               if label == "beam 0 dropout"}
-    collided = {scenario for scenario, value in column.items() if "collided" in value}
-    assert collided == {"tank-test1", "tank-test4", "tank-test7"}
+    assert column and not [scenario for scenario, value in column.items() if "collided" in value]
 
 
 @pytest.mark.parametrize("scenario, label, guarded", [("tank-test4", "pilot killed", True),

@@ -84,6 +84,28 @@ def test_no_bottom_within_range_makes_the_pilot_cruise_at_constant_depth():
     assert len(commands) == 1                                  # a level, constant command
 
 
+def test_a_silent_downward_beam_under_a_bed_the_forward_beam_sees_makes_the_pilot_emerge():
+    """The tank's configurations 1 and 3 have no intermediate beam: with the downward echo lost from
+    the start, only the forward beam's echo below the carriage (nearer than the downward beam
+    reaches) says the bed is within range, so the silence is the beam's: emerge, not cruise (which
+    flew the carriage into the hill). Without that evidence (the cruise test above) it cruises: so
+    it does once it has emerged to the far side's standoff, where the forward beam passes over the
+    hills and no beam sees the bed."""
+    from aop.agents.pilot import EMERGE_EASE_M
+    from aop.plants.watchdog import WALL_STANDOFF_M
+
+    scenario = load("tank-test1").with_overrides({"duration_s": 30.0})
+    result = run_scenario(scenario, keep_trace=True, faults=["sonar:0:dropout:1"])
+    events = [e for e in result.trace.events if e["kind"] == "pilot"]
+    assert result.built.pilot.stale_log[0][1] == "beam 0 missing echoes"
+    assert [e["maneuver"] for e in events[1:4]] == ["emerge"] * 3
+    depth = {round(e["t"], 1): e["z"] for e in result.trace.events if e["kind"] == "sample"}
+    cruising = [e["t"] for e in events if e["maneuver"] == "cruise.at.constant.depth"]
+    assert cruising and all(depth[round(t, 1)] < WALL_STANDOFF_M + EMERGE_EASE_M for t in cruising
+                            if round(t, 1) in depth)
+    assert not result.summary["collided"]
+
+
 def test_docs_point_at_the_lines_of_pilot_aop_that_make_each_transition():
     """Every row of docs/guidance.md's side-by-side table cites lines of pilot.aop that hold its
     first quoted fragment (so the table cannot drift from the program)."""
