@@ -230,3 +230,19 @@ def test_the_pitch_step_is_given_in_degrees_and_the_old_radian_key_names_the_new
     with pytest.raises(ScenarioError, match=r"guidance\.params\.max_pitch_step: renamed: give "
                                             r"guidance\.max_pitch_step_deg \(degrees"):
         load("sim-steep-pursuit").with_overrides({"guidance.params": {"max_pitch_step": 0.17}})
+
+
+def test_the_edge_correction_removes_the_first_return_bias_on_a_flat_bed():
+    """docs/guidance.md, "First-return correction": a beam of half-width σφ over a flat bed returns
+    first from its ray nearest the vertical, at a − σφ. Taken at its axis a, every slanted echo reads
+    short, every slope looks like a rise, and the first version flies high in a limit cycle; at
+    a − σφ it holds z0 (reference loop, flat bed, 150 s, seed 1)."""
+    from aop.agents import reference_loop as rl
+
+    terrain = rl.flat(60.0, 400.0)
+    runs = {hw: rl.run_reference(terrain, "tf1", duration=150.0, seed=1,
+                                 params=g.simulation(beam_half_width=hw)).summary(terrain, 10.0)
+            for hw in (0.0, math.radians(5.0))}
+    axis, edge = runs[0.0], runs[math.radians(5.0)]
+    assert axis["mean_altitude_m"] > 10.8 and axis["pitch_reversals"] > 60
+    assert abs(edge["mean_altitude_m"] - 10.0) < 0.1 and edge["pitch_reversals"] <= 5
