@@ -14,8 +14,8 @@ from aop.scenario.runner import run_scenario
 
 @pytest.fixture(scope="module")
 def survey_run():
-    """tank-test8: a survey from 13 m, so every maneuver state is visited within 80 s."""
-    return run_scenario(load("tank-test8").with_overrides({"duration_s": 80.0}), keep_trace=True)
+    """tank-test8: a survey from 13 m, so every maneuver state is visited within 110 s."""
+    return run_scenario(load("tank-test8").with_overrides({"duration_s": 110.0}), keep_trace=True)
 
 
 def kinds(result, kind):
@@ -24,16 +24,16 @@ def kinds(result, kind):
 
 def test_every_state_change_is_a_fig7_transition(survey_run):
     changes = kinds(survey_run, "state")
-    assert len(changes) >= 3
+    assert len(changes) >= 4
     visited = {e["state"] for e in changes}
-    assert visited >= {"q1", "q2"}
+    assert visited >= {"q1", "q2", "q3", "q0"}
     for e in changes:
         assert FIG7.step(e["previous"], e["symbol"]) == e["state"] or e["state"] == TERRAIN_FOLLOWING
 
 
 def test_the_maneuver_run_is_the_one_of_the_believed_state(survey_run):
     samples = kinds(survey_run, "pilot")
-    assert len(samples) == pytest.approx(80 / 0.4, abs=2)
+    assert len(samples) == pytest.approx(110 / 0.4, abs=2)
     for e in samples:
         assert STATE_OF[e["maneuver"]] == e["state"]
 
@@ -66,7 +66,7 @@ def test_the_mapper_builds_its_map_from_every_relayed_ping(survey_run):
 def test_the_sonar_operator_relays_the_newest_ping_to_pilot_and_mapper(survey_run):
     sends = [e for e in kinds(survey_run, "send") if e["msg"]["from"] == "sonar"]
     to_pilot = [e for e in sends if e["msg"]["to"] == "pilot"]
-    assert len(to_pilot) == pytest.approx(80 / 0.4, abs=2)
+    assert len(to_pilot) == pytest.approx(110 / 0.4, abs=2)
     for e in to_pilot[:20]:
         ping_time = e["msg"]["content"][1]["time"]
         assert 0 <= e["t"] - ping_time < 0.1 + 1e-9
