@@ -79,7 +79,7 @@ def verify_command(args: argparse.Namespace) -> int:
     from aop.system_bindings import BindingsError
     from aop.system_run import SystemInputError
     from aop.verify.explore import Explorer
-    from aop.verify.properties import check_agents, load_properties
+    from aop.verify.properties import check_agents, load_properties, program_properties
 
     _progress.last = -10.0                    # type: ignore[attr-defined]
     problems = []
@@ -103,16 +103,20 @@ def verify_command(args: argparse.Namespace) -> int:
     if problems:
         return report_errors(problems)
     try:
+        from aop.lang import check_files
+
         properties = load_properties(args.properties) if args.properties else []
+        programs, diagnostics = check_files([str(p) for p in scenario.programs])
+        errors = [d for d in diagnostics if d.is_error]
+        if errors:
+            raise DiagnosticError(errors)
         if args.properties:
-            from aop.lang import check_files
-            programs, diagnostics = check_files([str(p) for p in scenario.programs])
-            errors = [d for d in diagnostics if d.is_error]
-            if errors:
-                raise DiagnosticError(errors)
             names = [a.name for p in programs for a in p.agents]
             text = Path(args.properties).read_text(encoding="utf-8")
             check_agents(properties, names, args.properties, text.split("\n"))
+        # the programs' own properties: sections come after the file's, and are checked the same way
+        seen = {p.describe() for p in properties}
+        properties += [p for p in program_properties(programs) if p.describe() not in seen]
         explorer = Explorer(scenario, properties, until=until, max_runs=args.max_runs,
                             reduction=not args.no_reduction,
                             progress=None if args.no_progress else _progress)

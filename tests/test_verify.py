@@ -240,3 +240,56 @@ def test_bad_verify_flags_are_one_error_line(capsys, flags, message):
 def test_a_search_cut_by_max_runs_says_it_is_incomplete(capsys):
     assert main(["verify", str(FIXED), "--no-progress", "--max-runs", "2"]) == 3
     assert "INCOMPLETE" in capsys.readouterr().out
+
+
+# ----- properties: sections in programs ----------------------------------------------------------
+
+def _buggy_store_with_section(folder: Path, section: str) -> Path:
+    """The seeded-bug store fixture, copied with a properties: section before its rules."""
+    for name in ("buyers.aop", "store.toml"):
+        (folder / name).write_text((FIXTURES / name).read_text())
+    store = (FIXTURES / "store.aop").read_text()
+    assert "\nrules:" in store
+    (folder / "store.aop").write_text(store.replace("\nrules:", "\nproperties:\n" + section + "\nrules:", 1))
+    return folder / "store.toml"
+
+
+def test_a_properties_section_finds_the_seeded_bug_as_the_file_does(tmp_path, capsys):
+    system = _buggy_store_with_section(tmp_path, "    never B(stock(?i), ?n) and ?n < 0\n    no deadlock\n")
+    status = main(["verify", str(system), "--no-progress"])
+    out = capsys.readouterr().out
+    assert status == 1, out
+    assert "properties: no deadlock; no runaway; never store: B(stock(?i), ?n) and ?n < 0" in out
+    assert "VIOLATED: never store: B(stock(?i), ?n) and ?n < 0 is violated" in out and "?n = -1" in out
+
+
+def test_the_fixed_store_proves_its_own_properties_section(capsys):
+    status = main(["verify", str(FIXED), "--no-progress"])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    assert "respond fixed_store to REQUEST within 2 s" in out
+    assert "always fixed_store: B(stock(widget), ?n)" in out
+
+
+def test_a_properties_section_response_bound_is_checked(tmp_path, capsys):
+    # the store answers in its next tick (1 s): a 0.5 s bound fails, as the file's does
+    system = _buggy_store_with_section(tmp_path, "    respond to REQUEST within 500 ms\n")
+    assert main(["verify", str(system), "--no-progress"]) == 1
+    assert "VIOLATED: respond store to REQUEST within 0.5 s" in capsys.readouterr().out
+
+
+def test_a_properties_section_with_errors_reports_each_located(tmp_path, capsys):
+    program = tmp_path / "bad.aop"
+    program.write_text("agent a period 1 s\nbeliefs:\n    B(to, 1)\n    B(never, 2)\nproperties:\n"
+                       "    never ?m < 0\n    respond to REQUEST within 0 s\n    respond to INFORM within 3 m\n"
+                       "    always B(to, ?x)\n")
+    status = main(["check", str(program)])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert f"{program}:6:11: error: unbound variable ?m" in err
+    assert f"{program}:7:31: error: the response bound must be greater than 0 s" in err
+    assert f"{program}:8:30: error: the response bound is a time: write it in s, ms, min or h, not m" in err
+    assert err.count("error:") == 3 and "Traceback" not in err      # 'to' and 'never' stay names
+    program.write_text("agent a period 1 s\nproperties:\n    sometimes B(x)\n")
+    assert main(["check", str(program)]) == 2
+    assert f"{program}:3:5: error: unexpected" in capsys.readouterr().err

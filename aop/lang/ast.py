@@ -410,6 +410,21 @@ class Macro:
 
 
 @dataclass(frozen=True, slots=True)
+class PropertyDecl:
+    """A property of the agent's `properties:` section, checked by `aop verify` on every explored run
+    (docs/verification.md): `never C` / `always C` over the agent's mind, `respond to P within T`
+    (every message of performative P the agent receives from S is followed by a message to S within
+    T), `no deadlock`, `no runaway`. `kind` is "never", "always", "respond", "no_deadlock" or
+    "no_runaway"."""
+
+    kind: str
+    condition: "Condition | None"
+    performative: str | None
+    within: "Term | None"
+    span: Span = _span()
+
+
+@dataclass(frozen=True, slots=True)
 class Agent:
     """`agent name period T` and its data bases: beliefs, commitments, capabilities, rules."""
 
@@ -424,6 +439,7 @@ class Agent:
     span: Span = _span()
     name_span: Span = _span()
     derived: tuple[DerivedRule, ...] = ()
+    properties: tuple[PropertyDecl, ...] = ()
 
     def action(self, name: str) -> ActionDecl | None:
         """The primitive action declared with this name, if any."""

@@ -244,6 +244,9 @@ class _AgentChecker:
         for m in a.macros:
             params = {p.name for p in m.params}
             self._action(m.body, params, f"it is not a parameter of macro '{m.name}'")
+        self._duplicates(a.properties, "property")
+        for prop in a.properties:
+            self._property(prop)
         self._macro_cycles()
         self._never_capable()
         self._unused()
@@ -424,6 +427,21 @@ class _AgentChecker:
             self._due(c.due, bound, hint)
 
     # -- conditions
+
+    def _property(self, prop: ast.PropertyDecl) -> None:
+        """A `properties:` entry: a condition checked like a rule's, a response bound that is a time."""
+        if prop.condition is not None:
+            self._condition(prop.condition, _binders(prop.condition))
+        if prop.kind == "respond":
+            within = prop.within
+            if not isinstance(within, ast.Number):
+                self.error("the response bound is a time: write a number, as in 'within 2 s'",
+                           getattr(within, "span", prop.span))
+            elif within.unit not in _TIME_UNITS:
+                self.error(f"the response bound is a time: write it in s, ms, min or h, not {within.unit}",
+                           within.span)
+            elif within.value <= 0:
+                self.error("the response bound must be greater than 0 s", within.span)
 
     def _condition(self, cond, bound: set[str]) -> None:
         if isinstance(cond, ast.And):

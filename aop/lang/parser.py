@@ -109,7 +109,7 @@ class AstBuilder(Transformer):
         n = self._nodes(c)
         name, period, items = n[0], n[1], n[2:]
         groups: dict[str, list] = {"beliefs": [], "commitments": [], "capabilities": [], "rules": [],
-                                   "derived": []}
+                                   "derived": [], "properties": []}
         actions, macros = [], []
         for item in items:
             if isinstance(item, _Part):
@@ -121,7 +121,8 @@ class AstBuilder(Transformer):
         return ast.Agent(self._name(name), self.number([period]), tuple(groups["beliefs"]),
                          tuple(groups["commitments"]), tuple(groups["capabilities"]),
                          tuple(groups["rules"]), tuple(actions), tuple(macros),
-                         self._span(c), self._token_span(name), tuple(groups["derived"]))
+                         self._span(c), self._token_span(name), tuple(groups["derived"]),
+                         tuple(groups["properties"]))
 
     def _section(self, kind: str, c):
         return _Part(kind, self._nodes(c), self._span(c))
@@ -140,6 +141,25 @@ class AstBuilder(Transformer):
 
     def derived_section(self, c):
         return self._section("derived", c)
+
+    def properties_section(self, c):
+        return self._section("properties", c)
+
+    def never_property(self, c):
+        return ast.PropertyDecl("never", self._nodes(c)[0], None, None, self._span(c))
+
+    def always_property(self, c):
+        return ast.PropertyDecl("always", self._nodes(c)[0], None, None, self._span(c))
+
+    def respond_property(self, c):
+        kind, within = self._nodes(c)
+        return ast.PropertyDecl("respond", None, kind.value, within, self._span(c))
+
+    def no_deadlock_property(self, c):
+        return ast.PropertyDecl("no_deadlock", None, None, None, self._span(c))
+
+    def no_runaway_property(self, c):
+        return ast.PropertyDecl("no_runaway", None, None, None, self._span(c))
 
     def derived_rule(self, c):
         n = self._nodes(c)
@@ -566,7 +586,10 @@ def _offset_span(text: str, offset: int, path: str) -> ast.Span:
 # ---------------------------------------------------------------------------- syntax messages
 
 _WORDS = {"NAME": "a name", "VAR": "a variable (?x)", "NUMBER": "a number", "STRING": "a string",
-          "CMP": "a comparison (<, <=, >, >=, ==, !=)", "$END": "the end of the file"}
+          "CMP": "a comparison (<, <=, >, >=, ==, !=)", "$END": "the end of the file",
+          # the words of a properties: section (regex terminals, so that they are not reserved)
+          "PROPERTIES": "'properties'", "NEVER": "'never'", "ALWAYS": "'always'", "RESPOND": "'respond'",
+          "TO": "'to'", "WITHIN": "'within'", "NO_DEADLOCK": "'no deadlock'", "NO_RUNAWAY": "'no runaway'"}
 # Secondary spellings of one keyword are folded into the first, to keep "expected" lists short.
 _SPELLINGS = {"or": "OR", "||": "OR", "∨": "OR", "and": "AND", "&&": "AND", "∧": "AND",
               "not": "NOT", "!": "NOT", "¬": "NOT", "∀": "forall", "→": "->", ";": "THEN"}

@@ -148,6 +148,38 @@ def load_properties(path: str | Path) -> list[Property]:
     return parse_properties(text, name)
 
 
+def program_properties(programs: list[Any]) -> list[Property]:
+    """The properties written in the `properties:` sections of checked programs (aop.lang.ast.Program),
+    as the same `Property` objects a properties file gives: `never C` in agent A's section is
+    `never A: C` of a file, `respond to P within T` is `respond A to P within T`."""
+    from aop.runtime import compile as c
+
+    out: list[Property] = []
+    for program in programs:
+        for agent in program.agents:
+            for decl in agent.properties:
+                span = decl.span
+                if decl.kind in ("never", "always"):
+                    cond = decl.condition
+                    out.append(Property(decl.kind, agent.name, _source(program.lines, cond.span), span,
+                                        c.condition(cond)))
+                elif decl.kind == "respond":
+                    out.append(Property("respond", agent.name, "", span, performative=decl.performative,
+                                        within_s=float(decl.within.value)))
+                else:
+                    out.append(Property(decl.kind, None, "", span))
+    return out
+
+
+def _source(lines: tuple[str, ...] | list[str], span: Span) -> str:
+    """The text a span covers, its lines joined by single spaces."""
+    if span.line == span.end_line:
+        return lines[span.line - 1][span.col - 1:span.end_col - 1].strip()
+    parts = [lines[span.line - 1][span.col - 1:]] + [lines[i] for i in range(span.line, span.end_line - 1)]
+    parts.append(lines[span.end_line - 1][:span.end_col - 1])
+    return " ".join(p.strip() for p in parts if p.strip())
+
+
 def check_agents(properties: list[Property], agents: list[str], path: str, lines: list[str]) -> None:
     """DiagnosticError for a property about an agent the system does not define."""
     problems = [diagnostic("error", f"no agent named {p.agent!r} in the system (agents: {', '.join(agents)})",
@@ -157,4 +189,4 @@ def check_agents(properties: list[Property], agents: list[str], path: str, lines
         raise DiagnosticError(problems)
 
 
-__all__ = ["Property", "check_agents", "load_properties", "parse_properties"]
+__all__ = ["Property", "check_agents", "load_properties", "parse_properties", "program_properties"]
