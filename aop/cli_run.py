@@ -219,12 +219,29 @@ def _run(scenario, args: argparse.Namespace, bad_input: tuple) -> int:
             return report_errors([f"error: {error}"])
         except OSError as error:
             return report_errors([f"error: cannot write {args.rerun}: {error.strerror or error}"])
+    from aop.runtime.errors import ProcessFailed
+    from aop.verify.control import Controller, ScheduleError, read_schedule, write_schedule
+    controller = None
+    if getattr(args, "schedule", None) or getattr(args, "save_schedule", None):
+        try:            # the decisions of aop verify (docs/verification.md)
+            controller = Controller(read_schedule(args.schedule) if args.schedule else ())
+        except ScheduleError as error:
+            return report_errors([f"error: --schedule {error}"])
     try:
         result = run_scenario(scenario, trace_path=args.trace, summary_path=args.summary, progress=bar,
-                              recorder=recorder, faults=tuple(args.fault or ()))
+                              recorder=recorder, faults=tuple(args.fault or ()), schedule=controller)
+        if getattr(args, "save_schedule", None):
+            write_schedule(args.save_schedule, controller.decisions, scenario.name)
+    except ScheduleError as error:
+        if bar:
+            bar.close()
+        return report_errors([f"error: --schedule {error}; no output file was written"])
     except RunFailure as error:
         if bar:
             bar.close()
+        cause = getattr(error.__cause__, "original", None) if isinstance(error.__cause__, ProcessFailed) else None
+        if isinstance(cause, ScheduleError):
+            return report_errors([f"error: --schedule {cause}; no output file was written"])
         lines = error.report.splitlines()
         print(f"error: {lines[0]}", file=sys.stderr)
         for line in lines[1:]:

@@ -36,10 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--minds", action="store_true",
                         help="agent systems: trace a mind snapshot per agent per tick (for aop inspect)")
     parser.add_argument("--schedule", metavar="S.json",
-                        help="agent systems: take every scheduling and OR decision from a schedule file "
+                        help="take every scheduling, OR and message-loss decision from a schedule file "
                              "(aop verify's counterexamples; docs/verification.md)")
     parser.add_argument("--save-schedule", metavar="OUT.json",
-                        help="agent systems: write the run's decisions as a schedule file")
+                        help="write the run's decisions as a schedule file")
 
 
 def _files(args: argparse.Namespace) -> list[str]:
@@ -58,8 +58,9 @@ def wants_system_run(args: argparse.Namespace) -> bool:
 
 
 def _system_flags(args: argparse.Namespace) -> list[str]:
-    # --bindings also allows a vehicle scenario's agent module (aop.scenario.trust): not a system flag
-    return [flag for flag in ("minds", "schedule", "save_schedule") if getattr(args, flag, None)]
+    # --bindings also allows a vehicle scenario's agent module (aop.scenario.trust), and --schedule /
+    # --save-schedule a vehicle scenario's decisions (aop verify): not system flags
+    return [flag for flag in ("minds",) if getattr(args, flag, None)]
 
 
 def not_a_vehicle_scenario(path: str, command: str) -> str | None:

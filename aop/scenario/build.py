@@ -692,11 +692,12 @@ class BuiltSystem:
         return self.environments.get("pilot")
 
 
-def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> BuiltSystem:
+def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = (), schedule: Any = None) -> BuiltSystem:
     """Wire `scenario` on a new kernel (with `trace`, a Trace or None) and return it, not yet run.
 
     `faults`: fault specs to inject besides the scenario's [[faults]] (the command line's --fault;
-    aop.scenario.faults has the grammar); the injector is `BuiltSystem.faults`.
+    aop.scenario.faults has the grammar); the injector is `BuiltSystem.faults`. `schedule`: an
+    aop.verify.control.Controller taking every READY, OR and drop decision (docs/verification.md).
     Raises InputError (terrain CSV), aop.lang DiagnosticError (.aop programs), RunInputError
     (a scenario value the models reject), FaultSpecError (a bad fault spec) — all bad input, each located.
     """
@@ -722,7 +723,7 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     seeds = derive_seeds(scenario.seed)
     terrain = make_terrain(scenario, seeds["terrain"])
     world = World(scenario, terrain, seeds)
-    kernel = Kernel(network_of(scenario), trace=trace)
+    kernel = Kernel(network_of(scenario), trace=trace, **({} if schedule is None else {"schedule": schedule}))
     plant_node = "plant" if scenario.plant.transputer is not None else None
 
     environments: dict[str, Any] = {}
@@ -767,7 +768,8 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     # (tf1, pursuit) gets a passive port of that name that takes the messages and reads none.
     externals = ["plant"] + [name for name in ("mapper",) if name not in scenario.agents]
     try:
-        system = System(kernel, specs, externals=externals, seed=seeds["agents"])
+        system = System(kernel, specs, externals=externals, seed=seeds["agents"],
+                        **({} if schedule is None else {"choice": schedule}))
     except RuntimeModelError as error:          # a wiring the checks above did not foresee: still bad input
         raise _problem(scenario, ("agents",), str(error)) from None
     port = system.external("plant")
@@ -817,7 +819,7 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
         kernel.spawn(actuator_driver(), "plant.actuators", processor=plant_node, priority=HIGH, daemon=True)
     _set_cpu_budgets(scenario, system)
     built = BuiltSystem(scenario, kernel, system, world, terrain, environments, sample_every)
-    built.faults = FaultInjector(built, fault_list, seeds["faults"])
+    built.faults = FaultInjector(built, fault_list, seeds["faults"], schedule)
     built.faults.install()
     return built
 

@@ -227,8 +227,10 @@ class FaultInjector:
     spec order, so adding a fault does not change the draws of those before it.
     """
 
-    def __init__(self, built: Any, faults: Sequence[Fault], seed: np.random.SeedSequence):
+    def __init__(self, built: Any, faults: Sequence[Fault], seed: np.random.SeedSequence,
+                 schedule: Any = None):
         self.built = built
+        self.schedule = schedule    # an aop.verify Controller: a drop's lose-or-keep is its decision
         children = seed.spawn(len(faults)) if faults else []
         self.active = [_Active(f, np.random.default_rng(s)) for f, s in zip(faults, children)]
 
@@ -269,8 +271,13 @@ class FaultInjector:
         self._activate_now(active)
 
         if fault.kind == "drop":
+            pair, schedule = f"{fault.sender}->{fault.receiver}", self.schedule
+
             def verdict(msg, active=active, p=fault.probability):
-                if active.rng.random() < p:
+                lose = active.rng.random() < p       # drawn always, so a controlled run draws the same
+                if schedule is not None and 0.0 < p < 1.0:
+                    lose = schedule.drop(pair, lose)
+                if lose:
                     active.count("lost")
                     self._emit(active, "lost", id=msg.msg_id)
                     return None

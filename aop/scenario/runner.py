@@ -120,7 +120,8 @@ class RunResult:
 def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | None = None,
                  summary_path: str | os.PathLike[str] | None = None,
                  progress: Callable[[float, float, float], None] | None = None,
-                 keep_trace: bool = False, recorder: Any = None, faults: Sequence[str] = ()) -> RunResult:
+                 keep_trace: bool = False, recorder: Any = None, faults: Sequence[str] = (),
+                 schedule: Any = None) -> RunResult:
     """Run `scenario` to `duration_s` or its first collision and return the RunResult.
 
     `trace_path` / `summary_path`: files to write (atomically, only on success). `progress(sim_time,
@@ -132,6 +133,7 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
     through after the temporary files are removed. `faults`: fault specs injected besides the
     scenario's [[faults]] (FaultSpecError when bad). Raises SimulationDeadlock on a deadlock,
     RunawayAgent on a runaway action, RunFailure on another process failure (all RunFailure).
+    `schedule`: an aop.verify.control.Controller taking the run's decisions (build's).
     """
     outputs: list[_AtomicFile] = []
     try:
@@ -142,7 +144,7 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
         if summary_file is not None:
             outputs.append(summary_file)
         trace = AgentTrace(stream=trace_file.file if trace_file else None, keep=keep_trace)
-        built = build(scenario, trace, faults)
+        built = build(scenario, trace, faults, schedule)
         if recorder is not None:
             recorder.attach(built)
         wall_start = time.perf_counter()

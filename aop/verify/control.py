@@ -23,6 +23,9 @@ SCHEDULE_FORMAT = "aop-schedule/1"
 
 READY = "ready"     # which of the processes ready at the same instant runs next (kernel)
 OR = "or"           # which capable alternative of an OR runs (interpreter)
+DROP = "drop"       # whether a message under a `drop` fault is kept or lost (aop.scenario.faults)
+DROP_OPTIONS = ("keep", "lose")
+KINDS = (READY, OR, DROP)
 
 
 class ScheduleError(ValueError):
@@ -79,6 +82,12 @@ class Controller:
         """Called by each agent's Interpreter(choice=controller): the object an OR draws from."""
         return _Port(lambda n: self._or_pick(agent, n))
 
+    def drop(self, pair: str, lose: bool) -> bool:
+        """Called by a `drop` fault (aop.scenario.faults) for each message of `pair` ("A->B"):
+        whether it is lost. `lose` is the fault's own seeded draw, the pick beyond the prefix, so
+        that a controller with an empty prefix runs exactly the uncontrolled run."""
+        return self._decide(DROP, 2, pair, DROP_OPTIONS, None, default=int(lose)) == 1
+
     # ----- decisions -------------------------------------------------------------------------
     def _ready_pick(self, n: int) -> int:
         procs = [p for p, _ in self.kernel._ready]
@@ -92,19 +101,20 @@ class Controller:
         return self._decide(OR, n, agent, tuple(str(i) for i in range(n)), None)
 
     def _decide(self, kind: str, n: int, who: str, options: tuple[str, ...],
-                explore: tuple[int, ...] | None) -> int:
+                explore: tuple[int, ...] | None, default: int = 0) -> int:
         i = len(self.decisions)
         now = self.kernel.now if self.kernel is not None else 0.0
-        pick = 0
+        pick = default
         if i < len(self.prefix):
             want = self.prefix[i]
             if isinstance(want, Decision):
-                if want.kind != kind or want.n != n or (kind == READY and want.options != options):
+                if want.kind != kind or want.n != n or (kind == READY and want.options != options) \
+                        or (kind == DROP and want.who != who):
                     raise ScheduleError(
                         f"the run left the schedule at decision {i + 1} (t={now:g} s): the schedule "
-                        f"has a {want.kind} choice among {want.n} ({', '.join(want.options)}), the run "
-                        f"a {kind} choice among {n} ({', '.join(options)}); was it made for another "
-                        "system or version?")
+                        f"has a {_what(want.kind, want.who)} among {want.n} ({', '.join(want.options)}), "
+                        f"the run a {_what(kind, who)} among {n} ({', '.join(options)}); was it made "
+                        "for another system or version?")
                 want = want.pick
             if not 0 <= want < n:
                 raise ScheduleError(f"decision {i + 1} (t={now:g} s) picks option {want} of {n}")
@@ -120,6 +130,10 @@ class Controller:
     def followed(self) -> bool:
         """Whether the run made at least as many decisions as the prefix held."""
         return len(self.decisions) >= len(self.prefix)
+
+
+def _what(kind: str, who: str) -> str:
+    return f"{kind} choice of {who}" if kind == DROP else f"{kind} choice"
 
 
 class _Port:
@@ -169,16 +183,17 @@ def read_schedule(path: str | Path) -> list[Decision]:
         try:
             kind, n, pick = item["kind"], item["n"], item["pick"]
             options = tuple(str(o) for o in item.get("options", ()))
-            ok = kind in (READY, OR) and type(n) is int and type(pick) is int and 0 <= pick < n
+            ok = kind in KINDS and type(n) is int and type(pick) is int and 0 <= pick < n
         except (TypeError, KeyError):
             ok = False
         if not ok:
-            raise ScheduleError(f"{path}: decision {i + 1}: expected {{\"kind\": \"ready\"|\"or\", "
+            raise ScheduleError(f"{path}: decision {i + 1}: expected {{\"kind\": \"ready\"|\"or\"|\"drop\", "
                                 "\"n\": N, \"pick\": 0..N-1, ...}")
         out.append(Decision(kind, n, pick, float(item.get("t", 0.0)), str(item.get("who", "")),
-                            options if kind == READY else tuple(str(j) for j in range(n))))
+                            options if kind == READY else DROP_OPTIONS if kind == DROP
+                            else tuple(str(j) for j in range(n))))
     return out
 
 
-__all__ = ["Controller", "Decision", "OR", "READY", "SCHEDULE_FORMAT", "ScheduleError", "read_schedule",
+__all__ = ["Controller", "DROP", "Decision", "OR", "READY", "SCHEDULE_FORMAT", "ScheduleError", "read_schedule",
            "schedule_json", "write_schedule"]
