@@ -29,7 +29,12 @@ def register(subparsers) -> None:
                                                ".aop files) by stateless re-execution and check properties "
                                                "on every run: no deadlock, no runaway, and those of "
                                                "--properties. docs/verification.md")
-    parser.add_argument("files", nargs="+", metavar="SYSTEM", help="a system scenario TOML, or .aop programs")
+    parser.add_argument("files", nargs="+", metavar="SYSTEM",
+                        help="a system scenario TOML, .aop programs, or a vehicle scenario (a TOML or a "
+                             "bundled name)")
+    parser.add_argument("--fault", action="append", metavar="SPEC",
+                        help="vehicle scenarios: inject a fault (as aop run --fault); a drop fault's "
+                             "loss of each message is a choice the search explores")
     parser.add_argument("--properties", "--props", metavar="FILE.props",
                         help="the properties to check (never/always/respond lines)")
     parser.add_argument("--until", metavar="T", help="explore up to this virtual time (default: the duration)")
@@ -53,17 +58,22 @@ def _load(args: argparse.Namespace) -> tuple[object | None, list[str]]:
     from aop.scenario.validation import ScenarioError
     from aop.system_cli import _bindings
 
+    from aop.scenario import bundled_names
+
+    if len(args.files) == 1 and not args.files[0].endswith(".aop") and (
+            args.files[0] in bundled_names() or Path(args.files[0]).is_file()
+            and not is_system_scenario(args.files[0])):
+        return _load_vehicle(args)
+    if args.fault:
+        return None, ["error: --fault applies to a vehicle scenario (agent systems have no fault injection)"]
     problems = [f"error: {f}: no such file" for f in args.files if not Path(f).is_file()]
     extra, more = _bindings(args.bindings)
     problems.extend(more)
     tomls = [f for f in args.files if not f.endswith(".aop")]
     if tomls and len(args.files) > 1:
-        problems.append("error: give one system scenario TOML or .aop files, not both")
+        problems.append("error: give one scenario TOML (a system or a vehicle) or .aop files, not both")
     if problems:
         return None, problems
-    if tomls and not is_system_scenario(tomls[0]):
-        return None, [f"error: {tomls[0]} is not a system scenario (kind = \"system\"): aop verify takes "
-                      "agent systems"]
     try:
         if tomls:
             return load_system(tomls[0]).with_overrides(duration=None, seed=args.seed, bindings=extra), []
@@ -72,11 +82,33 @@ def _load(args: argparse.Namespace) -> tuple[object | None, list[str]]:
         return None, [p.render() for p in error.problems]
 
 
+def _load_vehicle(args: argparse.Namespace) -> tuple[object | None, list[str]]:
+    """A vehicle scenario (a TOML or a bundled name), its --fault specs checked."""
+    from aop.scenario import ScenarioError, load
+    from aop.scenario.faults import FaultSpecError, check_faults
+
+    if args.bindings:
+        return None, ["error: --bindings applies to agent systems; a vehicle scenario names its agents' modules"]
+    try:
+        scenario = load(args.files[0])
+        if args.seed is not None:
+            scenario = scenario.with_overrides({"seed": args.seed})
+        check_faults(scenario, tuple(args.fault or ()))
+    except ScenarioError as error:
+        return None, [p.render() for p in error.problems]
+    except FaultSpecError as error:
+        return None, [error.render()]
+    return scenario, []
+
+
 def verify_command(args: argparse.Namespace) -> int:
     from aop.lang.diagnostics import DiagnosticError
     from aop.scenario.system_schema import parse_time
     from aop.scenario.validation import ScenarioError
     from aop.system_bindings import BindingsError
+    from aop.plants.errors import InputError
+    from aop.scenario.build import RunInputError
+    from aop.scenario.faults import FaultSpecError
     from aop.system_run import SystemInputError
     from aop.verify.explore import Explorer
     from aop.verify.properties import check_agents, load_properties, program_properties
@@ -106,19 +138,23 @@ def verify_command(args: argparse.Namespace) -> int:
         from aop.lang import check_files
 
         properties = load_properties(args.properties) if args.properties else []
-        programs, diagnostics = check_files([str(p) for p in scenario.programs])
+        vehicle = hasattr(scenario, "duration_s")
+        paths = ([str(a.program) for a in scenario.agents.values()] if vehicle
+                 else [str(p) for p in scenario.programs])
+        programs, diagnostics = check_files(list(dict.fromkeys(paths)))
         errors = [d for d in diagnostics if d.is_error]
         if errors:
             raise DiagnosticError(errors)
         if args.properties:
             names = [a.name for p in programs for a in p.agents]
             text = Path(args.properties).read_text(encoding="utf-8")
-            check_agents(properties, names, args.properties, text.split("\n"))
+            check_agents(properties, names, args.properties, text.split("\n"),
+                         receivers=("plant",) if vehicle else ())
         # the programs' own properties: sections come after the file's, and are checked the same way
         seen = {p.describe() for p in properties}
         properties += [p for p in program_properties(programs) if p.describe() not in seen]
         explorer = Explorer(scenario, properties, until=until, max_runs=args.max_runs,
-                            reduction=not args.no_reduction,
+                            reduction=not args.no_reduction, faults=tuple(args.fault or ()),
                             progress=None if args.no_progress else _progress)
         outputs = _open_outputs(args)
         try:
@@ -138,6 +174,10 @@ def verify_command(args: argparse.Namespace) -> int:
         return report_errors([p.render() for p in error.problems])
     except (BindingsError, SystemInputError) as error:
         return report_errors(error.problems)
+    except (InputError, RunInputError, FaultSpecError) as error:     # a vehicle scenario's bad input
+        if hasattr(error, "problems"):
+            return report_errors([p.render() for p in error.problems])
+        return report_errors([error.render()])
     except OSError as error:
         return report_errors([f"error: cannot write {error.filename or ''}: {error.strerror or error}"])
     except KeyboardInterrupt:

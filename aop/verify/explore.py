@@ -87,10 +87,15 @@ class Explorer:
     def __init__(self, scenario: Any, properties: list[Property] = (), *, until: float | None = None,
                  max_runs: int | None = None, reduction: bool = True, por: bool | None = None,
                  hashing: bool | None = None, progress: Callable[[Report], None] | None = None,
-                 on_run_end: Callable[[Any, Any, RunOutcome], None] | None = None):
+                 on_run_end: Callable[[Any, Any, RunOutcome], None] | None = None,
+                 faults: tuple[str, ...] = ()):
         self.scenario = scenario
         self.properties = list(properties)
-        self.horizon = float(until if until is not None else scenario.duration)
+        # a vehicle scenario (aop.scenario.Scenario) runs as `aop run` builds it, with its faults
+        self.vehicle = hasattr(scenario, "duration_s")
+        self.faults = tuple(faults)
+        duration = scenario.duration_s if self.vehicle else scenario.duration
+        self.horizon = float(until if until is not None else duration)
         self.max_runs = max_runs
         self.por = reduction if por is None else por              # (a) the footprint reduction
         self.hashing = reduction if hashing is None else hashing  # (b) pruning revisited states
@@ -103,14 +108,21 @@ class Explorer:
     def run_once(self, prefix: list[int], *, trace_stream: Any = None, stop_on_violation: bool = True,
                  prune: bool = True) -> RunOutcome:
         """Run once under `prefix`; stop at the first violation (or not), prune revisited states (or not)."""
-        from aop.scenario.runner import RunFailure, _run_slice
+        from aop.scenario.runner import TRACE_KINDS, RunFailure, _run_slice
         from aop.system_run import SYSTEM_TRACE_KINDS, build_system
 
         monitor = Monitor(self.properties)
-        kinds = SYSTEM_TRACE_KINDS | ({"mind"} if self.scenario.trace_minds else set())
-        trace = MonitorTrace(monitor, stream=trace_stream, kinds=frozenset(kinds))
         controller = Controller(prefix)
-        built = build_system(self.scenario, trace, controller)
+        if self.vehicle:
+            from aop.scenario.build import build
+
+            trace = MonitorTrace(monitor, stream=trace_stream, kinds=TRACE_KINDS)
+            built = build(self.scenario, trace, self.faults, controller)
+            _observe_commands(built, monitor)
+        else:
+            kinds = SYSTEM_TRACE_KINDS | ({"mind"} if self.scenario.trace_minds else set())
+            trace = MonitorTrace(monitor, stream=trace_stream, kinds=frozenset(kinds))
+            built = build_system(self.scenario, trace, controller)
         kernel, system = built.kernel, built.system
         monitor.attach(system)
         if self.por:
@@ -137,6 +149,8 @@ class Explorer:
                 result = _run_slice(kernel, heap[0][0])
                 if result.reason is StopReason.DEADLOCK:
                     violation = Violation("deadlock", kernel.now, result.message)
+                    break
+                if result.reason is StopReason.STOPPED:      # a vehicle's collision or end of course
                     break
                 if monitor.check(kernel.now) is not None and stop_on_violation:
                     break
@@ -170,6 +184,10 @@ class Explorer:
         return outcome
 
     # ----- the search ------------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
     def explore(self) -> Report:
         report = Report(self.scenario.name, self.horizon, self.reduction, self.por, self.hashing,
                         properties=[p.describe() for p in self.properties])
@@ -209,6 +227,19 @@ class Explorer:
         if sys.platform == "darwin":
             report.peak_rss_mb /= 1024.0
         return report
+
+
+def _observe_commands(built: Any, monitor: Monitor) -> None:
+    """Tell the monitor of each command the vehicle's actuators take from the pilot (the plant's
+    side of the "pilot -> plant" channel): `send pilot to plant every T` counts them."""
+    world = built.world
+    command = world.command
+    kernel = built.kernel
+
+    def take(cmd: Any) -> Any:
+        monitor.sent("pilot", "plant", kernel.now)
+        return command(cmd)
+    world.command = take
 
 
 __all__ = ["Explorer", "Report", "RunOutcome"]

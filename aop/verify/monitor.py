@@ -10,6 +10,10 @@ inside one step (half a tick's work) are not states the agent is ever observed i
 A response property `respond A to REQUEST within T` is violated when A receives a REQUEST from S
 at time t and sends no message to S by t + T (checked when the clock passes t + T; a request
 whose deadline lies beyond the end of the explored run is not judged).
+
+`send A to B every T` is violated when a time t > T passes with no message from A to B (or, to a
+vehicle's `plant`, no command reaching its actuators) in (t - T, t]: from the start of the run,
+the first must come by T and each next within T of the one before.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ class Monitor:
     def __init__(self, properties: list[Property]):
         self.invariants = [p for p in properties if p.kind in ("never", "always")]
         self.responses = [p for p in properties if p.kind == "respond"]
+        self.periodic = [p for p in properties if p.kind == "send"]
+        self.last_sent: dict[tuple[str, str], float] = {(p.agent, p.receiver): 0.0 for p in self.periodic}
         self.system: Any = None
         self.violation: Violation | None = None
         self.pending: list[tuple[float, str, str, str, str]] = []   # (deadline, agent, sender, msg id, prop)
@@ -49,10 +55,18 @@ class Monitor:
         self.system = system
 
     # ----- trace events ----------------------------------------------------------------------
+    def sent(self, sender: str, receiver: str, t: float) -> None:
+        """Something went from `sender` to `receiver` at `t` (a message, or a command to the plant)."""
+        if (sender, receiver) in self.last_sent:
+            self.last_sent[(sender, receiver)] = t
+
     def observe(self, event: dict) -> None:
+        kind = event["kind"]
+        if self.periodic and kind == "send":
+            msg = event["msg"]
+            self.sent(msg["from"], msg["to"], event["t"])
         if not self.responses:
             return
-        kind = event["kind"]
         if kind == "send":
             msg = event["msg"]
             self._performative[msg["id"]] = msg["performative"]
@@ -75,6 +89,13 @@ class Monitor:
             if now > deadline:
                 self.violation = Violation("respond", now, f"{text}: the request {ident} from {sender} "
                                            f"got no answer by t={deadline:.6g} s")
+                return self.violation
+        for prop in self.periodic:
+            last = self.last_sent[(prop.agent, prop.receiver)]
+            if now > last + prop.within_s:
+                since = "the start of the run" if last == 0.0 else f"t={last:.6g} s"
+                self.violation = Violation("send", now, f"{prop.describe()} is violated: nothing from "
+                                           f"{since} to t={now:.6g} s", prop)
                 return self.violation
         agents = self.system.agents
         for prop in self.invariants:
@@ -99,7 +120,7 @@ class Monitor:
 
     def state(self) -> tuple:
         """What of the monitor a future verdict depends on (part of the pruning hash)."""
-        return tuple(sorted((d, a, s) for d, a, s, _, _ in self.pending))
+        return (tuple(sorted((d, a, s) for d, a, s, _, _ in self.pending)), tuple(sorted(self.last_sent.items())))
 
 
 class MonitorTrace(CountingTrace):

@@ -3,6 +3,7 @@
     never shopkeeper: B(stock(?item), ?n) and ?n < 0       # an invariant over one agent's mind
     always customer: B(budget, ?b) and ?b >= 0
     respond shopkeeper to REQUEST within 2 s               # bounded response
+    send pilot to plant every 0.8 s                        # a message (to the plant: a command) every 0.8 s
     no deadlock                                            # (always checked; may be written)
     no runaway
 
@@ -40,12 +41,15 @@ class Property:
     condition: Any = None          # compile.condition(...) of the condition
     performative: str | None = None
     within_s: float | None = None
+    receiver: str | None = None    # of a `send` property
 
     def describe(self) -> str:
         if self.kind in ("never", "always"):
             return f"{self.kind} {self.agent}: {self.text}"
         if self.kind == "respond":
             return f"respond {self.agent} to {self.performative} within {self.within_s:g} s"
+        if self.kind == "send":
+            return f"send {self.agent} to {self.receiver} every {self.within_s:g} s"
         return self.kind.replace("_", " ")
 
 
@@ -74,7 +78,8 @@ def parse_properties(text: str, path: str = "<properties>") -> list[Property]:
         if isinstance(found, Token) and found.type == "$END":
             what = "unexpected end of file"
         message = (f"{what}: expected a property: 'never AGENT: CONDITION', 'always AGENT: CONDITION', "
-                   "'respond AGENT to REQUEST within TIME', 'no deadlock' or 'no runaway'")
+                   "'respond AGENT to REQUEST within TIME', 'send AGENT to AGENT every TIME', 'no deadlock' or "
+                   "'no runaway'")
         raise DiagnosticError([diagnostic("error", message, Span(path, line, col, line, col + 1), lines)]) from None
     out: list[Property] = []
     problems: list[Diagnostic] = []
@@ -88,8 +93,8 @@ def parse_properties(text: str, path: str = "<properties>") -> list[Property]:
                                     _condition(str(cond), cond, path, lines)))
             except DiagnosticError as error:
                 problems.extend(error.diagnostics)
-        elif node.data == "respond":
-            name, perf, dur = node.children
+        elif node.data in ("respond", "send"):
+            name, other, dur = node.children
             number = float(dur.children[0])
             unit = str(dur.children[1]) if len(dur.children) > 1 else "s"
             seconds = number * _UNIT_S[unit]
@@ -97,7 +102,10 @@ def parse_properties(text: str, path: str = "<properties>") -> list[Property]:
                 problems.append(diagnostic("error", "the time bound must be greater than 0 s",
                                            Span(path, dur.meta.line, dur.meta.column, dur.meta.line,
                                                 dur.meta.end_column), lines))
-            out.append(Property("respond", str(name), "", span, performative=str(perf), within_s=seconds))
+            if node.data == "respond":
+                out.append(Property("respond", str(name), "", span, performative=str(other), within_s=seconds))
+            else:
+                out.append(Property("send", str(name), "", span, within_s=seconds, receiver=str(other)))
         else:
             out.append(Property(node.data, None, "", span))
     if problems:
@@ -180,11 +188,17 @@ def _source(lines: tuple[str, ...] | list[str], span: Span) -> str:
     return " ".join(p.strip() for p in parts if p.strip())
 
 
-def check_agents(properties: list[Property], agents: list[str], path: str, lines: list[str]) -> None:
-    """DiagnosticError for a property about an agent the system does not define."""
+def check_agents(properties: list[Property], agents: list[str], path: str, lines: list[str],
+                 receivers: tuple[str, ...] = ()) -> None:
+    """DiagnosticError for a property about an agent the system does not define (a `send`
+    property's receiver may also be one of `receivers`, e.g. a vehicle's `plant`)."""
     problems = [diagnostic("error", f"no agent named {p.agent!r} in the system (agents: {', '.join(agents)})",
                            p.span, lines)
                 for p in properties if p.agent is not None and p.agent not in agents]
+    known = list(agents) + list(receivers)
+    problems += [diagnostic("error", f"no agent named {p.receiver!r} in the system (receivers: {', '.join(known)})",
+                            p.span, lines)
+                 for p in properties if p.receiver is not None and p.receiver not in known]
     if problems:
         raise DiagnosticError(problems)
 
