@@ -40,7 +40,11 @@ def register(subparsers) -> None:
     parser.add_argument("--until", metavar="T", help="explore up to this virtual time (default: the duration)")
     parser.add_argument("--max-runs", type=int, metavar="N", help="stop after N runs (the result is then incomplete)")
     parser.add_argument("--no-reduction", action="store_true",
-                        help="explore every interleaving: no partial-order reduction, no state pruning")
+                        help="explore every interleaving: no partial-order reduction, no state pruning "
+                             "(the same as --reduction none)")
+    parser.add_argument("--reduction", choices=("static", "dpor", "none"), default="static",
+                        help="static: footprints by process role and pruning of states seen before "
+                             "(default); dpor: dynamic partial-order reduction with sleep sets; none")
     parser.add_argument("--counterexample", metavar="PREFIX",
                         help="on a violation, write PREFIX.schedule.json and PREFIX.jsonl (its trace)")
     parser.add_argument("--json", metavar="OUT.json", help="write the search's report as JSON")
@@ -154,7 +158,9 @@ def verify_command(args: argparse.Namespace) -> int:
         seen = {p.describe() for p in properties}
         properties += [p for p in program_properties(programs) if p.describe() not in seen]
         explorer = Explorer(scenario, properties, until=until, max_runs=args.max_runs,
-                            reduction=not args.no_reduction, faults=tuple(args.fault or ()),
+                            reduction=not args.no_reduction and args.reduction != "none",
+                            dpor=args.reduction == "dpor" and not args.no_reduction,
+                            faults=tuple(args.fault or ()),
                             progress=None if args.no_progress else _progress)
         outputs = _open_outputs(args)
         try:
@@ -219,10 +225,12 @@ def _finish(args: argparse.Namespace, explorer, report, outputs: dict) -> int:
     from aop.verify.control import schedule_json
 
     cx = report.counterexample
-    how = "with reduction" if report.reduction else "without reduction"
-    print(f"explored {report.runs} runs ({report.pruned} pruned at a state seen before, {report.states} states "
-          f"hashed), {report.decisions} decisions, deepest {report.max_depth}, up to t={report.horizon_s:g} s, "
-          f"{how}, in {report.wall_s:.2f} s")
+    how = ("with dynamic partial-order reduction and sleep sets" if report.dpor
+           else "with reduction" if report.reduction else "without reduction")
+    cut = (f"{report.pruned} stopped with every ready process asleep" if report.dpor else
+           f"{report.pruned} pruned at a state seen before, {report.states} states hashed")
+    print(f"explored {report.runs} runs ({cut}), {report.decisions} decisions, deepest {report.max_depth}, "
+          f"up to t={report.horizon_s:g} s, {how}, in {report.wall_s:.2f} s")
     checked = ["no deadlock", "no runaway"] + [p for p in report.properties if p not in ("no deadlock", "no runaway")]
     print("properties: " + "; ".join(checked))
     if cx is not None:

@@ -20,7 +20,8 @@ from typing import Any, Callable
 from aop.runtime import StopReason
 from aop.runtime.deadlock import find_partial_deadlock
 
-from .control import Controller, Decision
+from .control import READY, Controller, Decision
+from .dpor import Frame, StepRecorder, dependent, has_couriers, races
 from .monitor import Monitor, MonitorTrace, Violation
 from .properties import Property
 from .reduction import Footprints
@@ -55,6 +56,7 @@ class Report:
     reduction: bool
     por: bool = True
     hashing: bool = True
+    dpor: bool = False
     runs: int = 0
     pruned: int = 0
     decisions: int = 0
@@ -71,6 +73,7 @@ class Report:
         cx = self.counterexample
         return {"system": self.system, "horizon_s": self.horizon_s, "reduction": self.reduction,
                 "partial_order_reduction": self.por, "state_hashing": self.hashing,
+                "dynamic_partial_order_reduction": self.dpor,
                 "runs": self.runs, "pruned_runs": self.pruned, "decisions": self.decisions,
                 "max_depth": self.max_depth, "states_hashed": self.states, "complete": self.complete,
                 "violating_runs": self.violations, "wall_s": self.wall_s, "peak_rss_mb": self.peak_rss_mb,
@@ -88,7 +91,7 @@ class Explorer:
                  max_runs: int | None = None, reduction: bool = True, por: bool | None = None,
                  hashing: bool | None = None, progress: Callable[[Report], None] | None = None,
                  on_run_end: Callable[[Any, Any, RunOutcome], None] | None = None,
-                 faults: tuple[str, ...] = ()):
+                 faults: tuple[str, ...] = (), dpor: bool = False):
         self.scenario = scenario
         self.properties = list(properties)
         # a vehicle scenario (aop.scenario.Scenario) runs as `aop run` builds it, with its faults
@@ -100,19 +103,22 @@ class Explorer:
         self.por = reduction if por is None else por              # (a) the footprint reduction
         self.hashing = reduction if hashing is None else hashing  # (b) pruning revisited states
         self.reduction = self.por or self.hashing
+        self.dpor = dpor                  # the dynamic reduction with sleep sets instead (aop.verify.dpor)
         self.progress = progress
         self.visited: set[str] = set()
         self.on_run_end = on_run_end      # (kernel, system, outcome) after each run (tests look at end states)
 
     # ----- one run ---------------------------------------------------------------------------
     def run_once(self, prefix: list[int], *, trace_stream: Any = None, stop_on_violation: bool = True,
-                 prune: bool = True) -> RunOutcome:
-        """Run once under `prefix`; stop at the first violation (or not), prune revisited states (or not)."""
+                 prune: bool = True, controller: Controller | None = None) -> RunOutcome:
+        """Run once under `prefix`; stop at the first violation (or not), prune revisited states (or not).
+        `controller`: one of the DPOR search's (it records the steps; no footprint reduction then)."""
         from aop.scenario.runner import TRACE_KINDS, RunFailure, _run_slice
         from aop.system_run import SYSTEM_TRACE_KINDS, build_system
 
         monitor = Monitor(self.properties)
-        controller = Controller(prefix)
+        dynamic = controller is not None
+        controller = controller if dynamic else Controller(prefix)
         if self.vehicle:
             from aop.scenario.build import build
 
@@ -125,7 +131,9 @@ class Explorer:
             built = build_system(self.scenario, trace, controller)
         kernel, system = built.kernel, built.system
         monitor.attach(system)
-        if self.por:
+        if dynamic:
+            controller.attach(kernel, system)
+        elif self.por:
             controller.reducer = Footprints(system).persistent_set
 
         def at_decision(decision: Decision) -> None:
@@ -160,7 +168,7 @@ class Explorer:
                     if partial is not None:
                         violation = Violation("deadlock", kernel.now, str(partial))
                         break
-                if prune and self.hashing and len(controller.decisions) > hashed_upto:
+                if prune and self.hashing and not dynamic and len(controller.decisions) > hashed_upto:
                     hashed_upto = len(controller.decisions)
                     digest = state_digest(kernel, system, monitor.state())
                     if digest is not None:
@@ -170,6 +178,8 @@ class Explorer:
                         self.visited.add(digest)
         except _Stop:
             pass
+        except _SleepBlocked:
+            pruned = True           # every ready process asleep: its continuations are explored elsewhere
         except RunFailure as error:
             from aop.scenario.runner import RunawayAgent
             kind = "runaway" if isinstance(error, RunawayAgent) else "failed"
@@ -191,6 +201,9 @@ class Explorer:
     def explore(self) -> Report:
         report = Report(self.scenario.name, self.horizon, self.reduction, self.por, self.hashing,
                         properties=[p.describe() for p in self.properties])
+        if self.dpor:
+            report.por, report.hashing, report.reduction, report.dpor = False, False, True, True
+            return self._explore_dpor(report)
         start = time.perf_counter()
         stack: list[list[int]] = [[]]
         last_progress = start
@@ -221,12 +234,127 @@ class Explorer:
                 report.wall_s = now - start
                 report.states = len(self.visited)
                 self.progress(report)
+        return self._finish(report, start)
+
+    def _finish(self, report: Report, start: float) -> Report:
         report.wall_s = time.perf_counter() - start
         report.states = len(self.visited)
         report.peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         if sys.platform == "darwin":
             report.peak_rss_mb /= 1024.0
         return report
+
+    def _explore_dpor(self, report: Report) -> Report:
+        """Depth first over the current path's frames (aop.verify.dpor): run, add the races'
+        reversals to the backtrack sets, branch at the deepest frame with an option left that is
+        neither done nor asleep."""
+        start = last_progress = time.perf_counter()
+        frames: list[Frame] = []
+        while True:
+            if self.max_runs is not None and report.runs >= self.max_runs:
+                report.complete = False
+                break
+            controller = _DporController(frames)
+            outcome = self.run_once([f.pick for f in frames], controller=controller)
+            report.runs += 1
+            report.decisions += len(outcome.decisions)
+            report.max_depth = max(report.max_depth, len(outcome.decisions))
+            report.pruned += outcome.pruned
+            if outcome.violation is not None:
+                report.violations += 1
+                best = report.counterexample
+                if best is None or len(outcome.decisions) < len(best.decisions):
+                    report.counterexample = outcome
+            for i in range(len(frames), len(outcome.decisions)):
+                d = outcome.decisions[i]
+                every = d.kind != READY
+                frames.append(Frame(d.kind, d.n, d.options, d.pick, set(range(d.n)) if every else {d.pick},
+                                    {d.pick}, {}, controller.sleeps[i] if i < len(controller.sleeps) else {}))
+            steps = controller.recorder.steps if controller.recorder is not None else []
+            if steps and outcome.violation is not None:
+                steps[-1].tokens = None     # a step cut short: what the rest of it would touch is unknown
+            for step in steps:
+                if step.frame is not None and step.frame < len(frames):
+                    frame = frames[step.frame]
+                    frame.done_prints.setdefault(frame.pick, step.footprint)
+            del frames[len(outcome.decisions):]
+            races(steps, frames)
+            while frames:
+                frame = frames[-1]
+                asleep = {k for k, name in enumerate(frame.options) if frame.kind == READY and name in frame.sleep}
+                left = sorted(frame.backtrack - frame.done - asleep)
+                if left:
+                    frame.pick = left[0]
+                    frame.done.add(left[0])
+                    break
+                frames.pop()
+            if not frames:
+                break
+            now = time.perf_counter()
+            if self.progress is not None and now - last_progress > 0.5:
+                last_progress = now
+                report.wall_s = now - start
+                self.progress(report)
+        return self._finish(report, start)
+
+
+class _SleepBlocked(Exception):
+    """Raised at a READY decision whose every option is asleep (aop.verify.dpor)."""
+
+
+class _DporController(Controller):
+    """The controller of one DPOR run: replays the frames' picks, keeps the sleep set, records the
+    steps; beyond the frames it takes the first option that is not asleep."""
+
+    def __init__(self, frames: list[Frame]):
+        super().__init__([f.pick for f in frames])
+        self.frames = frames
+        self.asleep: dict[str, Any] = {}
+        self.sleeps: list[dict] = []       # the sleep set on entry to each decision
+        self.recorder: StepRecorder | None = None
+
+    def attach(self, kernel: Any, system: Any) -> None:
+        self.recorder = StepRecorder(kernel, system, bus_peers_wide=not has_couriers(kernel))
+        self.recorder.on_step = self._wake
+
+    def _wake(self, step: Any) -> None:
+        asleep = self.asleep
+        if asleep:
+            footprint = step.footprint
+            for name in [n for n, f in asleep.items() if n == step.proc or dependent(f, footprint)]:
+                del asleep[name]
+
+    def _ready_pick(self, n: int) -> int:
+        i = len(self.decisions)
+        if self.recorder is not None:
+            self.recorder.flush()
+        options = tuple(p.name for p, _ in self.kernel._ready)
+        self.sleeps.append(dict(self.asleep))
+        if i < len(self.prefix):
+            pick = self.prefix[i]
+        else:
+            awake = [k for k, name in enumerate(options) if name not in self.asleep]
+            if not awake:
+                raise _SleepBlocked
+            pick = awake[0]
+        pick = self._decide(READY, n, "kernel", options, None, default=pick)
+        if i < len(self.frames):            # the explored siblings sleep in this branch
+            frame = self.frames[i]
+            for k in frame.done:
+                if k != pick and k in frame.done_prints:
+                    self.asleep[frame.options[k]] = frame.done_prints[k]
+        self.asleep.pop(options[pick], None)
+        if self.recorder is not None:
+            self.recorder.pending_frame = i
+        return pick
+
+    def _or_pick(self, agent: str, n: int) -> int:
+        self.sleeps.append(dict(self.asleep))
+        return super()._or_pick(agent, n)
+
+    def drop(self, pair: str, lose: bool) -> bool:
+        self.sleeps.append(dict(self.asleep))
+        return super().drop(pair, lose)
 
 
 def _observe_commands(built: Any, monitor: Monitor) -> None:

@@ -1,0 +1,136 @@
+"""The dynamic partial-order reduction with sleep sets (aop.verify.dpor, docs/verification.md): races
+found from the executed steps' footprints, every end state of the full search reached, the seeded
+bug found and the fix proved with fewer runs than the static reduction."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from aop.cli import main
+from aop.scenario.system_schema import load_system
+from aop.verify.dpor import Frame, Step, races
+from aop.verify.explore import Explorer
+from aop.verify.properties import load_properties
+
+ROOT = Path(__file__).resolve().parent.parent
+FIXTURES = ROOT / "examples" / "verify"
+
+
+def _frame(*options: str) -> Frame:
+    return Frame("ready", len(options), options, 0, {0}, {0})
+
+
+@pytest.mark.parametrize("second, t, raced", [
+    ({("ch", "x")}, 0.0, True),           # both touch channel x at one instant: a race
+    ({("ch", "y")}, 0.0, False),          # disjoint footprints: independent
+    ({("ch", "x")}, 1.0, False),          # another instant: never co-enabled
+    (None, 0.0, True),                    # a step that may touch anything
+])
+def test_a_race_between_two_steps_puts_the_second_process_in_the_first_decisions_backtrack_set(second, t, raced):
+    frame = _frame("a", "b")
+    steps = [Step("a", 0.0, 0, {("cpu", "t1"), ("ch", "x")}), Step("b", t, None, second)]
+    races(steps, [frame])
+    assert frame.backtrack == ({0, 1} if raced else {0})
+
+
+def test_a_race_already_ordered_by_happens_before_is_not_reversed():
+    # a -> c (channel x) and c -> b (cpu t3): b's step depends on a only through c, which the
+    # reversal of (c, b) covers; a is not b's race, so decision 0 keeps {a} and decision 1 gets b
+    first, second = _frame("a", "b", "c"), _frame("b", "c")
+    steps = [Step("a", 0.0, 0, {("cpu", "t1"), ("ch", "x")}), Step("c", 0.0, 1, {("cpu", "t3"), ("ch", "x")}),
+             Step("b", 0.0, None, {("cpu", "t3"), ("ch", "x")})]
+    races(steps, [first, second])
+    assert first.backtrack == {0, 2} and second.backtrack == {0}
+
+
+def test_a_process_not_ready_at_the_racing_decision_backtracks_every_option():
+    frame = _frame("a", "c")
+    races([Step("a", 0.0, 0, {("ch", "x")}), Step("b", 0.0, None, {("ch", "x")})], [frame])
+    assert frame.backtrack == {0, 1}
+
+
+RACE_BUYER = """
+agent {name} period 1 s
+beliefs:
+    B(wants, widget)
+rules:
+    COMMIT(true, B(wants, ?i) and not B(asked(?i)) and not B(later(?i)), ({name}, shop(?i)))
+macro shop(item):
+    DO BELIEVE(asked(item)) THEN DO REQUEST(seller, reserve(item)) OR BELIEVE(later(item))
+"""
+RACE_SELLER = """
+extern agent buyer_a, buyer_b
+agent seller period 1 s
+beliefs:
+    B(stock(widget), 1)
+rules:
+    COMMIT(REQUEST(?c, reserve(?i)), B(stock(?i), ?n) and ?n > 0, (?c, INFORM(?c, reserved(?i))))
+"""
+
+
+@pytest.fixture(scope="module")
+def race(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("race")
+    (folder / "race.aop").write_text("extern agent seller\n" + RACE_BUYER.format(name="buyer_a")
+                                     + RACE_BUYER.format(name="buyer_b"))
+    (folder / "seller.aop").write_text(RACE_SELLER)
+    (folder / "race.toml").write_text(
+        'kind = "system"\nduration = "1 s"\nprograms = ["race.aop", "seller.aop"]\n'
+        '[agents.seller]\ntransputer = "t0"\n[agents.buyer_a]\ntransputer = "t1"\n'
+        '[agents.buyer_b]\ntransputer = "t2"\n[network]\nprocessors = { t0 = {}, t1 = {}, t2 = {} }\n'
+        'links = [["t0", "t1"], ["t0", "t2"]]\n')
+    return folder / "race.toml"
+
+
+def _end_states(system: Path, **options) -> tuple[int, set]:
+    seen: set = set()
+
+    def end(kernel, system, outcome):
+        if not outcome.pruned:
+            seen.add(json.dumps({name: agent.interp.mind.snapshot() for name, agent in system.agents.items()},
+                                sort_keys=True, default=str))
+    report = Explorer(load_system(system), on_run_end=end, **options).explore()
+    assert report.complete
+    return report.runs, seen
+
+
+def test_dpor_reaches_every_end_state_the_full_search_reaches(race):
+    full_runs, full = _end_states(race, until=7e-5, reduction=False)
+    dpor_runs, reduced = _end_states(race, until=7e-5, dpor=True)
+    assert reduced == full and len(full) == 4
+    assert dpor_runs < full_runs / 10
+
+
+def test_dpor_reaches_the_end_states_of_the_static_reduction_on_the_store_over_two_ticks():
+    # (the full search does not finish within thousands of runs here; the static one is checked
+    # against it in test_verify.py)
+    static_runs, static = _end_states(FIXTURES / "store.toml", until=2.01, por=True, hashing=False)
+    dpor_runs, dynamic = _end_states(FIXTURES / "store.toml", until=2.01, dpor=True)
+    assert dynamic == static and len(static) == 4
+    assert dpor_runs < static_runs
+
+
+def test_dpor_finds_the_seeded_bug_and_proves_the_fix_in_fewer_runs_than_the_static_reduction():
+    buggy = Explorer(load_system(FIXTURES / "store.toml"), load_properties(FIXTURES / "store.props"), dpor=True).explore()
+    assert buggy.complete and buggy.counterexample.violation.kind == "never"
+    fixed = Explorer(load_system(FIXTURES / "store_fixed.toml"), load_properties(FIXTURES / "store_fixed.props"),
+                     dpor=True).explore()
+    static = Explorer(load_system(FIXTURES / "store_fixed.toml"), load_properties(FIXTURES / "store_fixed.props"),
+                      por=True, hashing=True).explore()
+    assert fixed.complete and fixed.counterexample is None and static.counterexample is None
+    assert fixed.runs < static.runs
+
+
+def test_verify_reduction_dpor_on_the_command_line(tmp_path, capsys):
+    prefix = tmp_path / "cx"
+    status = main(["verify", str(FIXTURES / "store.toml"), "--properties", str(FIXTURES / "store.props"),
+                   "--reduction", "dpor", "--no-progress", "--counterexample", str(prefix)])
+    out = capsys.readouterr().out
+    assert status == 1 and "dynamic partial-order reduction" in out and "?n = -1" in out
+    replay = tmp_path / "replay.jsonl"
+    assert main(["run", str(FIXTURES / "store.toml"), "--no-progress", "--schedule", f"{prefix}.schedule.json",
+                 "--duration", "5", "--trace", str(replay)]) == 0
+    assert replay.read_bytes() == Path(f"{prefix}.jsonl").read_bytes()
