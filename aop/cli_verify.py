@@ -47,9 +47,15 @@ def register(subparsers) -> None:
                              "(default); dpor: dynamic partial-order reduction with sleep sets; none")
     parser.add_argument("--counterexample", metavar="PREFIX",
                         help="on a violation, write PREFIX.schedule.json and PREFIX.jsonl (its trace)")
+    parser.add_argument("--rerun", metavar="OUT.rrd",
+                        help="vehicle scenarios: with --counterexample, also a rerun recording of it")
     parser.add_argument("--json", metavar="OUT.json", help="write the search's report as JSON")
     parser.add_argument("--executor", choices=("local", "dask"), default="local",
-                        help="where runs execute (only local is available)")
+                        help="local: this process; dask: the static search's open subtrees on Dask workers")
+    parser.add_argument("--workers", type=int, metavar="N", help="--executor dask: a LocalCluster of N "
+                                                                "processes (default 2)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="--executor dask: an existing cluster's "
+                                                               "scheduler (tcp://host:8786)")
     parser.add_argument("--bindings", action="append", metavar="MODULE_OR_FILE.py",
                         help="a Python module or .py file binding primitive actions (its code runs)")
     parser.add_argument("--seed", type=int, metavar="N", help="root seed")
@@ -86,6 +92,39 @@ def _load(args: argparse.Namespace) -> tuple[object | None, list[str]]:
         return None, [p.render() for p in error.problems]
 
 
+def _properties(args: argparse.Namespace, scenario: object) -> list:
+    """The properties to check: the --properties file's, then the programs' own properties: sections
+    (checked the same way; one written in both is checked once). DiagnosticError when bad."""
+    from aop.lang import check_files
+    from aop.lang.diagnostics import DiagnosticError
+    from aop.verify.properties import check_agents, load_properties, program_properties
+
+    properties = load_properties(args.properties) if args.properties else []
+    vehicle = hasattr(scenario, "duration_s")
+    paths = ([str(a.program) for a in scenario.agents.values()] if vehicle
+             else [str(p) for p in scenario.programs])
+    programs, diagnostics = check_files(list(dict.fromkeys(paths)))
+    errors = [d for d in diagnostics if d.is_error]
+    if errors:
+        raise DiagnosticError(errors)
+    if args.properties:
+        names = [a.name for p in programs for a in p.agents]
+        text = Path(args.properties).read_text(encoding="utf-8")
+        check_agents(properties, names, args.properties, text.split("\n"),
+                     receivers=("plant",) if vehicle else ())
+    seen = {p.describe() for p in properties}
+    return properties + [p for p in program_properties(programs) if p.describe() not in seen]
+
+
+def load_search(args: argparse.Namespace) -> tuple[object, list]:
+    """The scenario and the properties of a search, as `aop verify` loads them (its workers too).
+    Raises ValueError with the `error:` lines, or the loaders' own bad-input errors."""
+    scenario, problems = _load(args)
+    if problems:
+        raise ValueError("\n".join(problems))
+    return scenario, _properties(args, scenario)
+
+
 def _load_vehicle(args: argparse.Namespace) -> tuple[object | None, list[str]]:
     """A vehicle scenario (a TOML or a bundled name), its --fault specs checked."""
     from aop.scenario import ScenarioError, load
@@ -120,7 +159,17 @@ def verify_command(args: argparse.Namespace) -> int:
     _progress.last = -10.0                    # type: ignore[attr-defined]
     problems = []
     if args.executor == "dask":
-        problems.append("error: --executor dask is not available yet: run with --executor local")
+        if args.reduction == "dpor" and not args.no_reduction:
+            problems.append("error: --executor dask splits the static search; --reduction dpor runs on this "
+                            "machine (its backtrack sets are learnt across subtrees)")
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            problems.append("error: --executor dask needs the dask extra: pip install 'aop[dask]'")
+    if args.workers is not None and args.workers < 1:
+        problems.append("error: --workers must be at least 1")
+    if args.scheduler is not None and args.executor != "dask":
+        problems.append("error: --scheduler needs --executor dask")
     until = None
     if args.until is not None:
         value = args.until
@@ -133,30 +182,18 @@ def verify_command(args: argparse.Namespace) -> int:
             problems.append(f"error: --until {args.until}: expected a positive time (seconds, or \"2 min\")")
     if args.max_runs is not None and args.max_runs < 1:
         problems.append("error: --max-runs must be at least 1")
+    if args.rerun and not args.counterexample:
+        problems.append("error: --rerun records the counterexample: give --counterexample PREFIX too")
     if problems:
         return report_errors(problems)
     scenario, problems = _load(args)
+    if not problems and args.rerun and not hasattr(scenario, "duration_s"):
+        problems.append("error: --rerun records a vehicle scenario's run; an agent system's counterexample "
+                        "is its trace (aop inspect)")
     if problems:
         return report_errors(problems)
     try:
-        from aop.lang import check_files
-
-        properties = load_properties(args.properties) if args.properties else []
-        vehicle = hasattr(scenario, "duration_s")
-        paths = ([str(a.program) for a in scenario.agents.values()] if vehicle
-                 else [str(p) for p in scenario.programs])
-        programs, diagnostics = check_files(list(dict.fromkeys(paths)))
-        errors = [d for d in diagnostics if d.is_error]
-        if errors:
-            raise DiagnosticError(errors)
-        if args.properties:
-            names = [a.name for p in programs for a in p.agents]
-            text = Path(args.properties).read_text(encoding="utf-8")
-            check_agents(properties, names, args.properties, text.split("\n"),
-                         receivers=("plant",) if vehicle else ())
-        # the programs' own properties: sections come after the file's, and are checked the same way
-        seen = {p.describe() for p in properties}
-        properties += [p for p in program_properties(programs) if p.describe() not in seen]
+        properties = _properties(args, scenario)
         explorer = Explorer(scenario, properties, until=until, max_runs=args.max_runs,
                             reduction=not args.no_reduction and args.reduction != "none",
                             dpor=args.reduction == "dpor" and not args.no_reduction,
@@ -164,7 +201,13 @@ def verify_command(args: argparse.Namespace) -> int:
                             progress=None if args.no_progress else _progress)
         outputs = _open_outputs(args)
         try:
-            report = explorer.explore()
+            if args.executor == "dask":
+                from aop.verify.distributed import SearchSpec, explore_on_dask
+                spec = SearchSpec(tuple(args.files), args.seed, tuple(args.bindings or ()), tuple(args.fault or ()),
+                                  args.properties, until, explorer.por, explorer.hashing)
+                report = explore_on_dask(spec, explorer, args.workers or 2, args.scheduler)
+            else:
+                report = explorer.explore()
             if not args.no_progress and sys.stderr.isatty():
                 print(file=sys.stderr)
             status = _finish(args, explorer, report, outputs)
@@ -238,15 +281,28 @@ def _finish(args: argparse.Namespace, explorer, report, outputs: dict) -> int:
         print(f"counterexample: {len(cx.decisions)} decisions ({sum(1 for d in cx.decisions if d.pick)} not the "
               f"first option), {report.violations} violating runs found")
         if "schedule" in outputs:
-            replay = explorer.run_once([d.pick for d in cx.decisions], trace_stream=outputs["trace"].file,
-                                       stop_on_violation=False, prune=False)
+            recorder = None
+            if args.rerun:
+                from aop.viz.recording import RunRecorder
+                recorder = RunRecorder(args.rerun)
+            try:
+                replay = explorer.run_once([d.pick for d in cx.decisions], trace_stream=outputs["trace"].file,
+                                           stop_on_violation=False, prune=False, recorder=recorder)
+            except BaseException:
+                if recorder is not None:
+                    recorder.abort()
+                raise
+            if recorder is not None:
+                recorder.close()
             outputs["schedule"].file.write((json.dumps(schedule_json(replay.decisions, report.system), indent=1)
                                             + "\n").encode("utf-8"))
             outputs["schedule"].commit()
             outputs["trace"].commit()
+            if args.rerun:
+                print(f"wrote {args.rerun}: a rerun recording of the counterexample")
             print(f"wrote {args.counterexample}.schedule.json and {args.counterexample}.jsonl; replay with "
                   f"aop run {' '.join(args.files)} --schedule {args.counterexample}.schedule.json "
-                  f"--duration {report.horizon_s:g}")
+                  f"--duration {report.horizon_s:g}" + "".join(f" --fault '{f}'" for f in args.fault or ()))
         status = EXIT_VIOLATED
     elif not report.complete:
         print(f"INCOMPLETE: --max-runs {args.max_runs} reached before every schedule was explored; "

@@ -1,10 +1,12 @@
-"""Measure `aop verify` on the shipped examples and a token ring of 3-6 agents; print the Markdown
-table of docs/verification.md (schedules explored with and without reduction, time, memory).
+"""Measure `aop verify` on the shipped examples, a token ring of 3-6 agents and the sonar-pilot-mapper
+vehicle with message loss; print the Markdown table of docs/verification.md (schedules explored with
+each reduction, time, memory).
 
-    .venv/bin/python scripts/make_verification_table.py [--max-runs N] [--quick]
+    .venv/bin/python scripts/make_verification_table.py [--max-runs N] [--vehicle-max-runs N] [--quick]
 
-Each search runs in its own process so that its peak memory (max RSS) is its own. A search
-without reduction is cut at --max-runs (default 2000) runs; the table says so ("≥ N, cut").
+Each search runs in its own process so that its peak memory (max RSS) is its own. A search is cut at
+--max-runs (default 2000) runs, a vehicle's at --vehicle-max-runs (default 200: a vehicle run costs
+about ten times an agent system's); the table says so ("≥ N, cut").
 """
 
 from __future__ import annotations
@@ -26,8 +28,16 @@ EXAMPLES = [  # (label, system, horizon s or None for the duration, properties)
     ("store, seeded bug", "examples/verify/store.toml", None, "examples/verify/store.props"),
     ("store, fixed", "examples/verify/store_fixed.toml", None, "examples/verify/store_fixed.props"),
 ]
+VEHICLE = [  # (label, bundled scenario, horizon s, properties, fault)
+    ("sonar-pilot-mapper, sonar->mapper lossy", "sim-smooth-cooperative", 0.45, "examples/verify/auv.props",
+     "drop:sonar->mapper:0.5"),
+    ("sonar-pilot-mapper, sonar->pilot lossy", "sim-smooth-cooperative", 0.9, "examples/verify/auv.props",
+     "drop:sonar->pilot:0.5"),
+]
 RING_HORIZON_S = 4.0
-MODES = [("none", False, False), ("POR", True, False), ("POR + hash", True, True)]
+MODES = [  # (column, static footprint reduction, state hashing, dynamic reduction with sleep sets)
+    ("none", False, False, False), ("POR", True, False, False), ("POR + hash", True, True, False),
+    ("DPOR", False, False, True), ("DPOR + hash", False, True, True)]
 
 
 def ring_system(n: int, folder: Path) -> Path:
@@ -55,19 +65,23 @@ def ring_system(n: int, folder: Path) -> Path:
     return path
 
 
-def worker(system: str, until: float | None, props: str | None, por: bool, hashing: bool, max_runs: int) -> None:
-    from aop.scenario.system_schema import load_system
+def worker(system: str, until: float | None, props: str | None, por: bool, hashing: bool, dpor: bool,
+           fault: str | None, max_runs: int) -> None:
+    from aop.scenario import load
+    from aop.scenario.system_schema import is_system_scenario, load_system
     from aop.verify.explore import Explorer
     from aop.verify.properties import load_properties
 
-    scenario = load_system(system)
+    scenario = load_system(system) if Path(system).is_file() and is_system_scenario(system) else load(system)
     report = Explorer(scenario, load_properties(props) if props else [], until=until, max_runs=max_runs,
-                      por=por, hashing=hashing).explore()
+                      por=por, hashing=hashing, dpor=dpor, faults=(fault,) if fault else ()).explore()
     print(json.dumps(report.summary()))
 
 
-def measure(system: str, until: float | None, props: str | None, por: bool, hashing: bool, max_runs: int) -> dict:
-    args = [sys.executable, __file__, "--worker", system, str(until), str(props), str(por), str(hashing), str(max_runs)]
+def measure(system: str, until: float | None, props: str | None, por: bool, hashing: bool, dpor: bool,
+            fault: str | None, max_runs: int) -> dict:
+    args = [sys.executable, __file__, "--worker", system, str(until), str(props), str(por), str(hashing), str(dpor),
+            str(fault), str(max_runs)]
     out = subprocess.run(args, capture_output=True, text=True, check=True, cwd=ROOT)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -75,37 +89,45 @@ def measure(system: str, until: float | None, props: str | None, por: bool, hash
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--max-runs", type=int, default=2000)
-    parser.add_argument("--quick", action="store_true", help="rings of 3 and 4 only")
-    parser.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
+    parser.add_argument("--vehicle-max-runs", type=int, default=200)
+    parser.add_argument("--quick", action="store_true", help="rings of 3 and 4 only, no vehicle")
+    parser.add_argument("--worker", nargs=8, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        system, until, props, por, hashing, max_runs = args.worker
+        system, until, props, por, hashing, dpor, fault, max_runs = args.worker
         worker(system, None if until == "None" else float(until), None if props == "None" else props,
-               por == "True", hashing == "True", int(max_runs))
+               por == "True", hashing == "True", dpor == "True", None if fault == "None" else fault, int(max_runs))
         return 0
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        systems = list(EXAMPLES) + [(f"token ring, {n} agents", str(ring_system(n, Path(tmp))), None, None)
-                                    for n in ((3, 4) if args.quick else (3, 4, 5, 6))]
-        for label, system, until, props in systems:
+        systems = [(*e, None, args.max_runs) for e in EXAMPLES]
+        systems += [(f"token ring, {n} agents", str(ring_system(n, Path(tmp))), None, None, None, args.max_runs)
+                    for n in ((3, 4) if args.quick else (3, 4, 5, 6))]
+        if not args.quick:
+            systems += [(*v, args.vehicle_max_runs) for v in VEHICLE]
+        for label, system, until, props, fault, max_runs in systems:
             cells = []
-            for mode, por, hashing in MODES:
-                r = measure(system, until, props, por, hashing, args.max_runs)
-                runs = f"{r['runs']}" if r["complete"] or r["violation"] else f"≥ {r['runs']}, cut"
+            for mode, por, hashing, dpor in MODES:
+                r = measure(system, until, props, por, hashing, dpor, fault, max_runs)
+                runs = f"{r['runs']}" if r["complete"] else f"≥ {r['runs']}, cut"
                 verdict = ("violated" if r["violation"] else "verified" if r["complete"] else "-")
                 cells.append((mode, runs, r, verdict))
             horizon = cells[0][2]["horizon_s"]
-            best = cells[-1][2]
+            verdicts = {c[3] for c in cells if c[3] != "-"}
+            verdict = "/".join(sorted(verdicts)) if verdicts else "-"
             rows.append(f"| {label} | {horizon:g} | " + " | ".join(c[1] for c in cells)
-                        + f" | {best['states_hashed']} | {cells[-1][3]} | "
+                        + f" | {verdict} | "
                         + " | ".join(f"{c[2]['wall_s']:.2f}" for c in cells)
                         + f" | {max(c[2]['peak_rss_mb'] for c in cells):.0f} |")
-    print("| system | horizon (s) | runs, no reduction | runs, POR | runs, POR + hash | states hashed | verdict "
-          "| time none (s) | time POR (s) | time POR + hash (s) | peak RSS (MB) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    names = [m[0] for m in MODES]
+    print("| system | horizon (s) | " + " | ".join(f"runs, {n}" for n in names) + " | verdict | "
+          + " | ".join(f"time {n} (s)" for n in names) + " | peak RSS (MB) |")
+    print("|" + "---|" * (4 + 2 * len(names)))
     print("\n".join(rows))
-    print(f"\nSearches without reduction are cut at {args.max_runs} runs. Verdict: of the search with both "
-          "reductions (deadlock, runaway and the properties file where one is given).")
+    print(f"\nSearches are cut at {args.max_runs} runs (the vehicle's at {args.vehicle_max_runs}). A search that "
+          "finds a violation still explores the rest, for the shortest counterexample. Verdict: of the "
+          "searches that finished or found a violation (deadlock, runaway and the properties file where "
+          "one is given).")
     return 0
 
 

@@ -228,7 +228,8 @@ def test_a_property_line_that_is_not_a_property_is_located():
 
 
 @pytest.mark.parametrize("flags, message", [
-    (["--executor", "dask"], "--executor dask is not available"),
+    (["--workers", "0"], "--workers must be at least 1"),
+    (["--scheduler", "tcp://x:1"], "--scheduler needs --executor dask"),
     (["--until", "soon"], "--until soon: expected a positive time"),
     (["--max-runs", "0"], "--max-runs must be at least 1"),
 ])

@@ -134,3 +134,24 @@ def test_verify_reduction_dpor_on_the_command_line(tmp_path, capsys):
     assert main(["run", str(FIXTURES / "store.toml"), "--no-progress", "--schedule", f"{prefix}.schedule.json",
                  "--duration", "5", "--trace", str(replay)]) == 0
     assert replay.read_bytes() == Path(f"{prefix}.jsonl").read_bytes()
+
+
+@pytest.mark.slow
+def test_the_dask_executor_splits_the_search_and_reaches_the_local_verdicts(tmp_path, capsys):
+    pytest.importorskip("dask.distributed")
+    prefix = tmp_path / "cx"
+    status = main(["verify", str(FIXTURES / "store.toml"), "--properties", str(FIXTURES / "store.props"),
+                   "--executor", "dask", "--workers", "2", "--no-progress", "--counterexample", str(prefix)])
+    assert status == 1 and "?n = -1" in capsys.readouterr().out
+    replay = tmp_path / "replay.jsonl"
+    assert main(["run", str(FIXTURES / "store.toml"), "--no-progress", "--schedule", f"{prefix}.schedule.json",
+                 "--duration", "5", "--trace", str(replay)]) == 0
+    assert replay.read_bytes() == Path(f"{prefix}.jsonl").read_bytes()
+    assert main(["verify", str(FIXTURES / "store_fixed.toml"), "--executor", "dask", "--workers", "2",
+                 "--no-progress"]) == 0
+
+
+def test_dask_with_the_dynamic_reduction_is_bad_input(capsys):
+    assert main(["verify", str(FIXTURES / "store.toml"), "--executor", "dask", "--reduction", "dpor",
+                 "--no-progress"]) == 2
+    assert "--reduction dpor runs on this machine" in capsys.readouterr().err

@@ -67,3 +67,53 @@ def test_a_schedule_without_the_fault_it_was_made_with_is_bad_input(tmp_path, ca
     err = capsys.readouterr().err
     assert status == 2 and "error: --schedule the run left the schedule at decision" in err
     assert "Traceback" not in err and not trace.exists()
+
+
+# ----- aop verify on the sonar-pilot-mapper vehicle ---------------------------------------------
+
+def test_verify_finds_the_pilot_silent_when_the_first_ping_is_lost_and_the_counterexample_is_viewable(tmp_path, capsys):
+    props = tmp_path / "p.props"
+    props.write_text("no deadlock\nsend pilot to plant every 0.4 s\n")
+    prefix, rrd = tmp_path / "cx", tmp_path / "cx.rrd"
+    status = main(["verify", SCENARIO, "--properties", str(props), "--until", "0.42", "--fault", DROP,
+                   "--reduction", "dpor", "--no-progress", "--counterexample", str(prefix), "--rerun", str(rrd)])
+    out = capsys.readouterr().out
+    assert status == 1, out
+    assert "VIOLATED: send pilot to plant every 0.4 s is violated: nothing from the start of the run" in out
+    # the counterexample loses the first ping to the pilot (the default run keeps it)
+    drops = [d for d in read_schedule(f"{prefix}.schedule.json") if d.kind == "drop"]
+    assert drops[0].pick == 1
+    replay = tmp_path / "replay.jsonl"
+    assert main(["run", SCENARIO, "--schedule", f"{prefix}.schedule.json", "--duration", "0.42", "--fault", DROP,
+                 "--no-progress", "--trace", str(replay)]) == 0
+    assert replay.read_bytes() == Path(f"{prefix}.jsonl").read_bytes()
+    assert rrd.stat().st_size > 0
+    figures = tmp_path / "figures"
+    assert main(["plot", f"{prefix}.jsonl", "--out", str(figures), "--kind", "pitch"]) == 0
+    assert (figures / "cx-pitch.png").stat().st_size > 0
+
+
+def test_rerun_without_a_counterexample_or_for_an_agent_system_is_bad_input(capsys):
+    assert main(["verify", SCENARIO, "--rerun", "x.rrd", "--no-progress"]) == 2
+    assert "--rerun records the counterexample" in capsys.readouterr().err
+    store = Path(__file__).resolve().parent.parent / "examples" / "verify" / "store.toml"
+    assert main(["verify", str(store), "--counterexample", "cx", "--rerun", "x.rrd", "--no-progress"]) == 2
+    assert "--rerun records a vehicle scenario's run" in capsys.readouterr().err
+
+
+def test_a_fault_for_an_agent_system_or_a_bad_fault_is_bad_input(capsys):
+    store = Path(__file__).resolve().parent.parent / "examples" / "verify" / "store.toml"
+    assert main(["verify", str(store), "--fault", DROP, "--no-progress"]) == 2
+    assert "--fault applies to a vehicle scenario" in capsys.readouterr().err
+    assert main(["verify", SCENARIO, "--fault", "drop:sonar->nobody:0.5", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_verify_proves_the_pilot_commands_every_two_periods_when_the_mapper_link_is_lossy(capsys):
+    status = main(["verify", SCENARIO, "--properties", str(Path(__file__).resolve().parent.parent / "examples" / "verify" / "auv.props"), "--until", "0.45",
+                   "--fault", "drop:sonar->mapper:0.5", "--reduction", "dpor", "--no-progress"])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    assert "send pilot to plant every 0.8 s" in out and "VERIFIED" in out

@@ -110,9 +110,10 @@ class Explorer:
 
     # ----- one run ---------------------------------------------------------------------------
     def run_once(self, prefix: list[int], *, trace_stream: Any = None, stop_on_violation: bool = True,
-                 prune: bool = True, controller: Controller | None = None) -> RunOutcome:
+                 prune: bool = True, controller: Controller | None = None, recorder: Any = None) -> RunOutcome:
         """Run once under `prefix`; stop at the first violation (or not), prune revisited states (or not).
-        `controller`: one of the DPOR search's (it records the steps; no footprint reduction then)."""
+        `controller`: one of the DPOR search's (it records the steps; no footprint reduction then).
+        `recorder`: an aop.viz.recording.RunRecorder recording this run of a vehicle scenario."""
         from aop.scenario.runner import TRACE_KINDS, RunFailure, _run_slice
         from aop.system_run import SYSTEM_TRACE_KINDS, build_system
 
@@ -125,6 +126,8 @@ class Explorer:
             trace = MonitorTrace(monitor, stream=trace_stream, kinds=TRACE_KINDS)
             built = build(self.scenario, trace, self.faults, controller)
             _observe_commands(built, monitor)
+            if recorder is not None:
+                recorder.attach(built)
         else:
             kinds = SYSTEM_TRACE_KINDS | ({"mind"} if self.scenario.trace_minds else set())
             trace = MonitorTrace(monitor, stream=trace_stream, kinds=frozenset(kinds))
@@ -168,7 +171,7 @@ class Explorer:
                     if partial is not None:
                         violation = Violation("deadlock", kernel.now, str(partial))
                         break
-                if prune and self.hashing and not dynamic and len(controller.decisions) > hashed_upto:
+                if prune and self.hashing and len(controller.decisions) > hashed_upto:
                     hashed_upto = len(controller.decisions)
                     digest = state_digest(kernel, system, monitor.state())
                     if digest is not None:
@@ -198,16 +201,23 @@ class Explorer:
     def name(self) -> str:
         return self.scenario.name
 
-    def explore(self) -> Report:
+    def explore(self, roots: list[list[int]] | None = None, split: int | None = None) -> Report:
+        """Search every schedule (below the prefixes `roots`, default: all). With `split`, stop as
+        soon as that many prefixes are open and leave them in `self.open_prefixes` (the subtrees
+        aop.verify.distributed hands to workers); the report then covers the runs made so far."""
+        self.open_prefixes: list[list[int]] = []
         report = Report(self.scenario.name, self.horizon, self.reduction, self.por, self.hashing,
                         properties=[p.describe() for p in self.properties])
         if self.dpor:
-            report.por, report.hashing, report.reduction, report.dpor = False, False, True, True
+            report.por, report.reduction, report.dpor = False, True, True
             return self._explore_dpor(report)
         start = time.perf_counter()
-        stack: list[list[int]] = [[]]
+        stack: list[list[int]] = [list(r) for r in roots] if roots is not None else [[]]
         last_progress = start
         while stack:
+            if split is not None and len(stack) >= split:
+                self.open_prefixes = stack
+                break
             if self.max_runs is not None and report.runs >= self.max_runs:
                 report.complete = False
                 break
