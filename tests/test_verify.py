@@ -279,6 +279,13 @@ def test_a_properties_section_response_bound_is_checked(tmp_path, capsys):
     assert "VIOLATED: respond store to REQUEST within 0.5 s" in capsys.readouterr().out
 
 
+def test_a_properties_section_send_bound_is_checked(tmp_path, capsys):
+    # the store tells each buyer it sells at t = 0 and answers in later ticks: nothing for 0.5 s after
+    system = _buggy_store_with_section(tmp_path, "    send to buyer_a every 500 ms\n")
+    assert main(["verify", str(system), "--no-progress", "--reduction", "dpor"]) == 1
+    assert "VIOLATED: send store to buyer_a every 0.5 s is violated: nothing from t=" in capsys.readouterr().out
+
+
 def test_a_properties_section_with_errors_reports_each_located(tmp_path, capsys):
     program = tmp_path / "bad.aop"
     program.write_text("agent a period 1 s\nbeliefs:\n    B(to, 1)\n    B(never, 2)\nproperties:\n"

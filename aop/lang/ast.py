@@ -414,13 +414,15 @@ class PropertyDecl:
     """A property of the agent's `properties:` section, checked by `aop verify` on every explored run
     (docs/verification.md): `never C` / `always C` over the agent's mind, `respond to P within T`
     (every message of performative P the agent receives from S is followed by a message to S within
-    T), `no deadlock`, `no runaway`. `kind` is "never", "always", "respond", "no_deadlock" or
-    "no_runaway"."""
+    T), `send to B every T` (a message to B, to a vehicle's `plant` a command, at least every T),
+    `no deadlock`, `no runaway`. `kind` is "never", "always", "respond", "send", "no_deadlock" or
+    "no_runaway"; `within` is the time bound of respond and send, `receiver` send's B."""
 
     kind: str
     condition: "Condition | None"
     performative: str | None
     within: "Term | None"
+    receiver: str | None
     span: Span = _span()
 
 

@@ -432,7 +432,7 @@ class _AgentChecker:
         """A `properties:` entry: a condition checked like a rule's, a response bound that is a time."""
         if prop.condition is not None:
             self._condition(prop.condition, _binders(prop.condition))
-        if prop.kind == "respond":
+        if prop.kind in ("respond", "send"):
             within = prop.within
             if not isinstance(within, ast.Number):
                 self.error("the response bound is a time: write a number, as in 'within 2 s'",

@@ -146,20 +146,24 @@ class AstBuilder(Transformer):
         return self._section("properties", c)
 
     def never_property(self, c):
-        return ast.PropertyDecl("never", self._nodes(c)[0], None, None, self._span(c))
+        return ast.PropertyDecl("never", self._nodes(c)[0], None, None, None, self._span(c))
 
     def always_property(self, c):
-        return ast.PropertyDecl("always", self._nodes(c)[0], None, None, self._span(c))
+        return ast.PropertyDecl("always", self._nodes(c)[0], None, None, None, self._span(c))
 
     def respond_property(self, c):
         kind, within = self._nodes(c)
-        return ast.PropertyDecl("respond", None, kind.value, within, self._span(c))
+        return ast.PropertyDecl("respond", None, kind.value, within, None, self._span(c))
+
+    def send_property(self, c):
+        to, within = self._nodes(c)
+        return ast.PropertyDecl("send", None, None, within, self._name(to), self._span(c))
 
     def no_deadlock_property(self, c):
-        return ast.PropertyDecl("no_deadlock", None, None, None, self._span(c))
+        return ast.PropertyDecl("no_deadlock", None, None, None, None, self._span(c))
 
     def no_runaway_property(self, c):
-        return ast.PropertyDecl("no_runaway", None, None, None, self._span(c))
+        return ast.PropertyDecl("no_runaway", None, None, None, None, self._span(c))
 
     def derived_rule(self, c):
         n = self._nodes(c)
@@ -589,7 +593,8 @@ _WORDS = {"NAME": "a name", "VAR": "a variable (?x)", "NUMBER": "a number", "STR
           "CMP": "a comparison (<, <=, >, >=, ==, !=)", "$END": "the end of the file",
           # the words of a properties: section (regex terminals, so that they are not reserved)
           "PROPERTIES": "'properties'", "NEVER": "'never'", "ALWAYS": "'always'", "RESPOND": "'respond'",
-          "TO": "'to'", "WITHIN": "'within'", "NO_DEADLOCK": "'no deadlock'", "NO_RUNAWAY": "'no runaway'"}
+          "TO": "'to'", "WITHIN": "'within'", "SEND": "'send'", "EVERY": "'every'",
+          "NO_DEADLOCK": "'no deadlock'", "NO_RUNAWAY": "'no runaway'"}
 # Secondary spellings of one keyword are folded into the first, to keep "expected" lists short.
 _SPELLINGS = {"or": "OR", "||": "OR", "∨": "OR", "and": "AND", "&&": "AND", "∧": "AND",
               "not": "NOT", "!": "NOT", "¬": "NOT", "∀": "forall", "→": "->", ";": "THEN"}

@@ -174,6 +174,9 @@ def program_properties(programs: list[Any]) -> list[Property]:
                 elif decl.kind == "respond":
                     out.append(Property("respond", agent.name, "", span, performative=decl.performative,
                                         within_s=float(decl.within.value)))
+                elif decl.kind == "send":
+                    out.append(Property("send", agent.name, "", span, within_s=float(decl.within.value),
+                                        receiver=decl.receiver))
                 else:
                     out.append(Property(decl.kind, None, "", span))
     return out
