@@ -39,6 +39,10 @@ class Footprints:
         kernel = system.kernel
         self.sound = bool(kernel.processors) and all(cpu.cost.switch_s > 0 for cpu in kernel.processors.values())
         bus = system.bus
+        # Without courier processes (a send put straight into the receiver's mail box) a control
+        # module's or actions process's step reaches the peers' transputers: no role is local then.
+        self.local_roles = LOCAL_ROLES if any(p.name.endswith(".courier") for p in kernel.live_processes) \
+            else frozenset()
         self.by_agent: dict[str, frozenset | None] = {}
         self.home: dict[str, frozenset] = {}
         places = {name: agent.processor for name, agent in system.agents.items()}
@@ -55,7 +59,7 @@ class Footprints:
         if "->" in head:
             head = head.split("->", 1)[0]
         wide = self.by_agent.get(head, ALL)
-        if wide is not ALL and role in LOCAL_ROLES:
+        if wide is not ALL and role in self.local_roles:
             return self.home[head]
         return wide
 
