@@ -144,7 +144,7 @@ def run_scenario(scenario: Scenario, *, trace_path: str | os.PathLike[str] | Non
         if summary_file is not None:
             outputs.append(summary_file)
         trace = AgentTrace(stream=trace_file.file if trace_file else None, keep=keep_trace)
-        built = build(scenario, trace, faults, schedule)
+        built = build(scenario, trace, faults) if schedule is None else build(scenario, trace, faults, schedule)
         if recorder is not None:
             recorder.attach(built)
         wall_start = time.perf_counter()
