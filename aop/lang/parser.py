@@ -111,7 +111,7 @@ class AstBuilder(Transformer):
         n = self._nodes(c)
         name, period, items = n[0], n[1], n[2:]
         groups: dict[str, list] = {"beliefs": [], "commitments": [], "capabilities": [], "rules": [],
-                                   "derived": []}
+                                   "derived": [], "properties": []}
         actions, macros = [], []
         for item in items:
             if isinstance(item, _Part):
@@ -123,7 +123,8 @@ class AstBuilder(Transformer):
         return ast.Agent(self._name(name), self.number([period]), tuple(groups["beliefs"]),
                          tuple(groups["commitments"]), tuple(groups["capabilities"]),
                          tuple(groups["rules"]), tuple(actions), tuple(macros),
-                         self._span(c), self._token_span(name), tuple(groups["derived"]))
+                         self._span(c), self._token_span(name), tuple(groups["derived"]),
+                         tuple(groups["properties"]))
 
     def _section(self, kind: str, c):
         return _Part(kind, self._nodes(c), self._span(c))
@@ -142,6 +143,29 @@ class AstBuilder(Transformer):
 
     def derived_section(self, c):
         return self._section("derived", c)
+
+    def properties_section(self, c):
+        return self._section("properties", c)
+
+    def never_property(self, c):
+        return ast.PropertyDecl("never", self._nodes(c)[0], None, None, None, self._span(c))
+
+    def always_property(self, c):
+        return ast.PropertyDecl("always", self._nodes(c)[0], None, None, None, self._span(c))
+
+    def respond_property(self, c):
+        kind, within = self._nodes(c)
+        return ast.PropertyDecl("respond", None, kind.value, within, None, self._span(c))
+
+    def send_property(self, c):
+        to, within = self._nodes(c)
+        return ast.PropertyDecl("send", None, None, within, self._name(to), self._span(c))
+
+    def no_deadlock_property(self, c):
+        return ast.PropertyDecl("no_deadlock", None, None, None, None, self._span(c))
+
+    def no_runaway_property(self, c):
+        return ast.PropertyDecl("no_runaway", None, None, None, None, self._span(c))
 
     def derived_rule(self, c):
         n = self._nodes(c)
@@ -572,7 +596,11 @@ def _offset_span(text: str, offset: int, path: str) -> ast.Span:
 # ---------------------------------------------------------------------------- syntax messages
 
 _WORDS = {"NAME": "a name", "VAR": "a variable (?x)", "NUMBER": "a number", "STRING": "a string",
-          "CMP": "a comparison (<, <=, >, >=, ==, !=)", "$END": "the end of the file"}
+          "CMP": "a comparison (<, <=, >, >=, ==, !=)", "$END": "the end of the file",
+          # the words of a properties: section (regex terminals, so that they are not reserved)
+          "PROPERTIES": "'properties'", "NEVER": "'never'", "ALWAYS": "'always'", "RESPOND": "'respond'",
+          "TO": "'to'", "WITHIN": "'within'", "SEND": "'send'", "EVERY": "'every'",
+          "NO_DEADLOCK": "'no deadlock'", "NO_RUNAWAY": "'no runaway'"}
 # Secondary spellings of one keyword are folded into the first, to keep "expected" lists short.
 _SPELLINGS = {"or": "OR", "||": "OR", "∨": "OR", "and": "AND", "&&": "AND", "∧": "AND",
               "not": "NOT", "!": "NOT", "¬": "NOT", "∀": "forall", "→": "->", ";": "THEN"}
