@@ -5,7 +5,8 @@
 One run of sim-steep-cooperative is instrumented: each part of the loop is timed by a wrapper around
 its entry point (thread CPU time, so the other jobs of a loaded machine do not count), and the rest
 of the run is the kernel, the ABCM/1 mail boxes and the agents' interpreters with their primitive
-actions. Each part is divided by the number of guidance samples (the pilot's 0.4 s period).
+actions. Messages in transit (the pair queues, the link bookings, the landing in the inbox) are
+timed as their own part, wherever they run (in a sender's step or a kernel call). Each part is divided by the number of guidance samples (the pilot's 0.4 s period).
 
 The floor of each part is measured in the same script on the same inputs, replayed:
 - trace: the C JSON encoder on events already converted to JSON types, plus SHA-256 of the lines;
@@ -36,6 +37,7 @@ sys.path.insert(0, str(HERE))
 
 from aop.plants import grid as grid_mod                     # noqa: E402
 from aop.plants.geometry import cast_rays_indexed           # noqa: E402
+from aop.runtime import abcm as abcm_mod                    # noqa: E402
 from aop.runtime import kernel as kernel_mod                # noqa: E402
 from aop.runtime import trace as trace_mod                  # noqa: E402
 from aop.scenario import build as build_mod                 # noqa: E402
@@ -90,7 +92,7 @@ class Meter:
 
 def instrument_kernel(meter: Meter, resumptions: list, resumed: Counter, inside: Counter,
                       in_run: list):
-    """Time every process resumption (per kind: mail boxes and couriers, placed agents' processes,
+    """Time every process resumption (per kind: mail boxes, placed agents' processes,
     the world's) and every Kernel.run; returns the function that undoes it."""
     original_spawn = kernel_mod.Kernel.spawn
 
@@ -98,7 +100,7 @@ def instrument_kernel(meter: Meter, resumptions: list, resumed: Counter, inside:
         proc = original_spawn(self, *args, **kwargs)
         send, throw = proc.send, proc.throw
         name = proc.name
-        kind = ("abcm" if name.endswith((".mailbox", ".courier")) else
+        kind = ("abcm" if name.endswith(".mailbox") else
                 "agents" if proc.cpu is not None else "world")
 
         def timed(resume, value):
@@ -190,11 +192,23 @@ def wrapper_overheads(n: int = 50_000) -> dict:
             "resume_in": resume_in, "resume_out": (wrapped_resume - bare_resume) / n - resume_in}
 
 
+TRANSIT = "ABCM transit (queues, links, inbox)"
+
+
+def wrap_transit(meter: Meter) -> None:
+    """Time the messages in transit: the pair queues, the link bookings, the landing in the inbox."""
+    for owner, name in ((abcm_mod.MessageBus, "_launch"), (abcm_mod.MessageBus, "_depart"),
+                        (abcm_mod.MessageBus, "_hop"), (abcm_mod.MessageBus, "_next"),
+                        (abcm_mod.AgentPort, "_deliver")):
+        meter.wrap(owner, name, TRANSIT)
+
+
 def ring_model(agents: int, passes: int) -> dict:
     """Where the time of one message of the token ring (benchmarks/bench_interpreter.py) goes."""
     import bench_interpreter
     bench_interpreter.run_ring(agents, passes)              # warm up (parse cache, imports)
     meter, resumptions, resumed, inside, in_run = Meter(), [0], Counter(), Counter(), [0.0]
+    wrap_transit(meter)
     restore = instrument_kernel(meter, resumptions, resumed, inside, in_run)
     try:
         start = clock()
@@ -202,15 +216,24 @@ def ring_model(agents: int, passes: int) -> dict:
         total = clock() - start
     finally:
         restore()
+        meter.restore()
     us = lambda s: 1e6 * s / passes                          # noqa: E731
     cost = wrapper_overheads()
     n = resumptions[0]
-    kernel = in_run[0] - sum(inside.values()) - n * cost["resume_out"]
+
+    def net(kind: str) -> float:
+        return (inside[kind] - meter.by_kind[kind] - resumed[kind] * cost["resume_in"]
+                - meter.calls_by_kind[kind] * cost["part_out"])
+
+    calls = meter.calls[TRANSIT]
+    kernel = (in_run[0] - sum(inside.values()) - meter.by_kind["kernel"] - n * cost["resume_out"]
+              - meter.calls_by_kind["kernel"] * cost["part_out"])
     return {"agents": agents, "passes": passes,
-            "total_us": us(total - n * (cost["resume_in"] + cost["resume_out"])),
-            "kernel_us": us(kernel), "abcm_us": us(inside["abcm"] - resumed["abcm"] * cost["resume_in"]),
-            "agents_us": us(inside["agents"] - resumed["agents"] * cost["resume_in"]),
-            "world_us": us(inside["world"] - resumed["world"] * cost["resume_in"]),
+            "total_us": us(total - n * (cost["resume_in"] + cost["resume_out"])
+                           - calls * (cost["part_in"] + cost["part_out"])),
+            "kernel_us": us(kernel), "abcm_us": us(net("abcm")),
+            "transit_us": us(meter.seconds[TRANSIT] - calls * cost["part_in"]),
+            "agents_us": us(net("agents")), "world_us": us(net("world")),
             "build_us": us(total - in_run[0]),
             "resumptions": {k: v / passes for k, v in sorted(resumed.items())}}
 
@@ -222,7 +245,8 @@ def ring_markdown(r: dict) -> str:
         f"{sum(r['resumptions'].values()):.1f} process resumptions ({res}):", "",
         "| part | µs / message |", "|---|---:|",
         f"| kernel scheduler | {r['kernel_us']:.0f} |",
-        f"| ABCM mail boxes + couriers | {r['abcm_us']:.0f} |",
+        f"| ABCM mail box processes | {r['abcm_us']:.0f} |",
+        f"| {TRANSIT} | {r['transit_us']:.0f} |",
         f"| agents (interpreters: control modules, actions) | {r['agents_us']:.0f} |",
         f"| unplaced processes (the doorbells that wake sleeping agents) | {r['world_us']:.0f} |",
         f"| building the ring | {r['build_us']:.0f} |",
@@ -247,6 +271,7 @@ def instrumented_run(duration: float) -> dict:
     meter.wrap(grid_mod.OccupancyGrid, "window_search", "grid window search")
     meter.wrap(grid_mod.OccupancyGrid, "scroll_to", "grid scroll")
     meter.wrap(runner_mod.AgentTrace, "record", "trace (convert, encode, hash)")
+    wrap_transit(meter)
 
     original_ping = World.ping
 
@@ -296,7 +321,7 @@ def instrumented_run(duration: float) -> dict:
         grid_mod.OccupancyGrid._apply = original_apply
         restore_kernel()
     # the rest of the run, by where it was spent: the kernel's own loop (heap, CPUs, channels), the
-    # mail boxes and couriers, the agents' processes (interpreters, actions), the world's processes,
+    # mail box processes, the agents' processes (interpreters, actions), the world's processes,
     # the build before the run; each without the timed parts that ran inside it
     # and without what the wrappers themselves cost (calibrated on empty calls)
     cost = wrapper_overheads()
@@ -307,7 +332,7 @@ def instrumented_run(duration: float) -> dict:
 
     split = {"kernel scheduler": in_run[0] - sum(inside.values()) - meter.by_kind["kernel"]
              - resumptions[0] * cost["resume_out"] - meter.calls_by_kind["kernel"] * cost["part_out"],
-             "ABCM mail boxes + couriers": net("abcm"),
+             "ABCM mail box processes": net("abcm"),
              "agents (interpreters, actions)": net("agents"),
              "world processes (rest)": net("world")}
     events = result.trace.events
@@ -442,7 +467,8 @@ def model(duration: float, repeat: int) -> dict:
         ("trace (convert, encode, hash)", measured["trace (convert, encode, hash)"],
          floor_trace(run["events"], repeat)),
         ("kernel scheduler", run["split"]["kernel scheduler"], kernel_floor),
-        ("ABCM mail boxes + couriers", run["split"]["ABCM mail boxes + couriers"], None),
+        (TRANSIT, measured[TRANSIT], None),
+        ("ABCM mail box processes", run["split"]["ABCM mail box processes"], None),
         ("agents (interpreters, actions)", run["split"]["agents (interpreters, actions)"], None),
         ("world processes (rest)", run["split"]["world processes (rest)"], None),
         ("outside the kernel: build, deadlock checks, summary", rest - sum(run["split"].values()), None),

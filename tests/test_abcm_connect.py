@@ -14,23 +14,24 @@ def _bus(connect):
     return k, bus, [bus.agent(n) for n in ("a", "b", "c")]
 
 
-def _couriers(k):
-    return sorted(p.name for p in k.live_processes if p.name.endswith(".courier"))
+def _pairs(bus):
+    return sorted(f"{a}->{b}" for a in bus.ports for b in bus.peers(a))
 
 
-def test_all_connects_every_ordered_pair():
+def test_all_connects_every_ordered_pair_without_a_process():
     k, bus, _ = _bus("all")
-    assert len(_couriers(k)) == 6
+    assert _pairs(bus) == ["a->b", "a->c", "b->a", "b->c", "c->a", "c->b"]
     assert bus.connected("a", "c") and bus.connected("c", "b") and bus.connected("a", "a")
+    assert k.live_processes == []          # messages travel without couriers; mail boxes start lazily
 
 
 def test_explicit_connects_only_the_named_pairs_both_ways_once():
     k, bus, _ = _bus("explicit")
-    assert _couriers(k) == []
+    assert _pairs(bus) == []
     bus.connect("a", "b")
-    bus.connect("b", "a")          # already connected: no second courier
+    bus.connect("b", "a")          # already connected: a no-op
     bus.connect("a", "c", both=False)
-    assert _couriers(k) == ["a->b.courier", "a->c.courier", "b->a.courier"]
+    assert _pairs(bus) == ["a->b", "a->c", "b->a"]
     assert bus.peers("a") == {"b", "c"} and bus.peers("c") == set()
     assert not bus.connected("c", "a")
 

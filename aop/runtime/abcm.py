@@ -15,10 +15,12 @@ The control module talks to its own mail box over memory channels through an `Ag
     yield from port.reply(msg, INFORM, result)    # answer a now/future message
 
 Outgoing messages wait in the sender's mail box, one FIFO queue per receiver (express messages in a
-second queue served first); one courier process per receiver writes them, one at a time, on the
-channel to the receiver's mail box — routed over the links when the two agents are on different
-processors (a memory channel with no link cost when they share one). So order is preserved between
-each pair of agents, and a slow link to one agent does not hold up messages to another.
+second queue served first), and cross to the receiver one at a time per pair: a message leaves when
+the pair's previous one has landed, books each link of the route in turn (store and forward, the
+transfer time of links.py) and lands straight in the receiver's inbox when the last hop ends — at
+once, with no link cost, when the two agents share a processor. No process carries it: the kernel
+calls the next hop at the time the link frees (`Kernel.call_at`). So order is preserved between each
+pair of agents, and a slow link to one agent does not hold up messages to another.
 
 A reply (a message whose `reply_to` names a now/future message) is kept for the waiting handle, not
 put in the inbox; a reply that arrives after a now-type ask timed out goes to the inbox as an
@@ -26,19 +28,19 @@ ordinary message. All agents must be added (`MessageBus.agent`) and connected be
 first runs.
 
 Connections: `MessageBus(kernel)` (`connect="all"`) connects every pair of agents as they are added
-(a channel and a courier per ordered pair: n·(n-1) couriers). `MessageBus(kernel, connect="explicit")`
+(a route and a queue per ordered pair). `MessageBus(kernel, connect="explicit")`
 connects only the pairs named with `bus.connect(a, b)` (both ways); a send to an agent the sender is
 not connected to raises RuntimeModelError. Order is preserved per connected pair either way.
 
 Arrivals: `port.pending` is the number of messages in the inbox not yet taken (what `take_all`
 would return), `port.arrivals` the number ever put there, and `port.on_arrival`, when set, is called
-with each message as it lands in the inbox (from the mail box process, in zero virtual time) — so a
+with each message as it lands in the inbox (when its last hop ends, in zero virtual time) — so a
 control module can skip asking its mail box when nothing has come, or sleep until something does.
 
-Lazy start: a mail box process starts when first needed — the first request from its port, or the
-first message another mail box queues for it. An agent that never talks costs no mail box process;
-a started one behaves as if it had been waiting since t = 0, except that its first CPU switch is paid
-when it starts, not at t = 0. (Couriers start at once: they wait on their sender's mail box.)
+Lazy start: a mail box process (which answers its own control module: take, poll, await) starts
+with the first request from its port. Messages land in the inbox without it, so an agent that never
+asks costs no mail box process; a started one behaves as if it had been waiting since t = 0, except
+that its first CPU switch is paid when it starts, not at t = 0.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ from collections import deque
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Generator
 
-from .channels import Input, Timeout, after, alt
+from .channels import Input, Timeout, alt
 from .errors import RuntimeModelError
 from .kernel import Kernel
 from .links import payload_bytes
@@ -170,6 +172,12 @@ class AgentPort:
         self.processor = processor
         self._ctl = self.kernel.channel(f"{name}.ctl")
         self._resp = self.kernel.channel(f"{name}.resp")
+        self._bell = self.kernel.channel(f"{name}.bell")   # rung when the awaited reply lands
+        self._express_in: deque[Message] = deque()
+        self._ordinary_in: deque[Message] = deque()
+        self._replies: dict[str, Message] = {}             # replies held for a now/future handle
+        self._waiting: tuple[str, float | None, bool] | None = None   # (id, deadline, drop on timeout)
+        self.dead = False          # its processor was killed: what lands here is lost
         self._count = 0
         self.pending = 0           # messages in the inbox, not yet taken
         self.arrivals = 0          # messages ever put in the inbox
@@ -200,39 +208,67 @@ class AgentPort:
         return Message(self.name, receiver, Performative(performative), content, mode, express,
                        f"{self.name}:{self._count}", reply_to, self.kernel.now)
 
-    def _post(self, msg: Message) -> Generator:
+    def _post(self, msg: Message) -> None:
         self.bus.messages_sent += 1
         if self.kernel.trace is not None:
             self.kernel.trace.emit("send", msg=msg)
-        self._start()
-        if msg.receiver == self.name:
-            yield self._ctl.write(("send", msg))
-            return
-        # To another agent: straight into the mail box's outgoing queue for that receiver, or to
-        # its courier when that one is idle (the queues are the mail box's, on this transputer).
         if msg.mode is not Mode.PAST:
             self._expected.add(msg.msg_id)
-        idle, give, express_out, ordinary_out, receiver = self.bus._outgoing[self.name][msg.receiver]
-        receiver._start()          # the receiver's mail box will be needed
-        if idle[0]:
-            idle[0] = False
-            yield give.write(msg)
+        if msg.receiver == self.name:
+            self._deliver(msg)
+            return
+        # To another agent: on its way now if the pair's previous message has landed, else into the
+        # pair's queue (express first), which the landing of that one empties.
+        pair = self.bus._outgoing[self.name][msg.receiver]
+        if pair.busy:
+            (pair.express if msg.express else pair.ordinary).append(msg)
         else:
-            (express_out if msg.express else ordinary_out).append(msg)
+            pair.busy = True
+            self.bus._launch(pair, msg)
+
+    def _deliver(self, msg: Message) -> None:
+        """A message lands in this mail box: held for the handle waiting for it (a reply), else put
+        in the inbox (express or ordinary queue) unless the inbox is full."""
+        if self.dead:
+            return
+        trace = self.kernel.trace
+        if trace is not None:
+            trace.emit("receive", msg=msg)
+        reply_to = msg.reply_to
+        if reply_to is not None and reply_to in self._expected:
+            self._expected.discard(reply_to)
+            self._replies[reply_to] = msg
+            waiting = self._waiting
+            if waiting is not None and waiting[0] == reply_to:
+                self.kernel.post(self._bell, None)    # the mail box answers the waiting handle
+        elif self.capacity is not None and self.pending >= self.capacity:
+            # full: drop the newest, so the agent still reads what came first, in order
+            self.overflowed += 1
+            if trace is not None:
+                trace.emit("mailbox_overflow", agent=self.name, msg=msg.msg_id, sender=msg.sender,
+                           capacity=self.capacity, dropped=self.overflowed)
+        else:
+            (self._express_in if msg.express else self._ordinary_in).append(msg)
+            self.pending += 1
+            self.arrivals += 1
+            if self.on_arrival is not None:
+                self.on_arrival(msg)
 
     def send(self, receiver: str, performative: Performative, content: Any, *,
              express: bool = False) -> Generator[Any, Any, Message]:
         """Past type: hand the message to the mail box and go on. Returns the sent Message."""
         msg = self._message(receiver, performative, content, Mode.PAST, express, None)
-        yield from self._post(msg)
+        self._post(msg)
         return msg
+        yield   # a generator, like every port method: `yield from port.send(...)`
 
     def ask(self, receiver: str, performative: Performative, content: Any, timeout: float, *,
             express: bool = False) -> Generator[Any, Any, Message | _Timeout]:
         """Now type: send, then wait for the reply at most `timeout` s; the reply or TIMEOUT.
         A reply arriving after the timeout lands in the inbox as an ordinary message."""
         msg = self._message(receiver, performative, content, Mode.NOW, express, None)
-        yield from self._post(msg)
+        self._post(msg)
+        self._start()
         yield self._ctl.write(("await", msg.msg_id, self.kernel.now + timeout, True))
         return (yield self._resp.read())
 
@@ -240,15 +276,17 @@ class AgentPort:
                   express: bool = False) -> Generator[Any, Any, Future]:
         """Future type: send and go on; the returned Future gives the reply later."""
         msg = self._message(receiver, performative, content, Mode.FUTURE, express, None)
-        yield from self._post(msg)
+        self._post(msg)
         return Future(self, msg)
+        yield
 
     def reply(self, to: Message, performative: Performative, content: Any, *,
               express: bool = False) -> Generator[Any, Any, Message]:
         """Send `content` back to `to.sender` as the answer to `to` (past type)."""
         msg = self._message(to.sender, performative, content, Mode.PAST, express, to.msg_id)
-        yield from self._post(msg)
+        self._post(msg)
         return msg
+        yield
 
     def take_all(self) -> Generator[Any, Any, list[Message]]:
         """Every buffered incoming message, express ones first, each group in arrival order."""
@@ -273,7 +311,6 @@ class MessageBus:
         self.connect_mode = connect
         self.ports: dict[str, AgentPort] = {}
         self.messages_sent = 0
-        self._incoming: dict[str, list] = {}
         self._outgoing: dict[str, dict[str, tuple]] = {}
         self._routes_ok: set[tuple[str, str]] = set()
         self._taps: dict[tuple[str, str], Callable[[Message], float | None]] = {}
@@ -291,7 +328,6 @@ class MessageBus:
             processor = net.placement[name]
         port = AgentPort(self, name, processor)
         self.ports[name] = port
-        self._incoming[name] = []
         self._outgoing[name] = {}
         if self.connect_mode == "all":
             for other in list(self.ports):
@@ -305,10 +341,10 @@ class MessageBus:
                           priority=HIGH, daemon=True, channels=())
 
     def connect(self, a: str, b: str, *, both: bool = True) -> None:
-        """Connect agent `a` to agent `b` (and `b` to `a` unless `both=False`): a channel to the
-        receiver's mail box and a courier on the sender's side, once per ordered pair (connecting
-        again is a no-op). A pair with no route over the links gets no channel; sending between
-        them raises NoRouteError. Connect before the kernel first runs."""
+        """Connect agent `a` to agent `b` (and `b` to `a` unless `both=False`): the route to the
+        receiver's mail box and the pair's queue, once per ordered pair (connecting again is a
+        no-op). A pair with no route over the links is not connected; sending between them raises
+        NoRouteError. Connect before the kernel first runs."""
         for name in (a, b):
             if name not in self.ports:
                 raise RuntimeModelError(f"connect: unknown agent {name!r} "
@@ -341,161 +377,144 @@ class MessageBus:
 
     def tap(self, sender: str, receiver: str, verdict: Callable[[Message], float | None]) -> None:
         """Pass every message from `sender` to `receiver` through `verdict(msg)` in the sender's
-        courier: None loses it, a time holds it until then (a delay); order per pair is kept."""
+        pair's queue as it leaves: None loses it, a time holds it until then (a delay, the pair's
+        later messages wait behind it); order per pair is kept."""
         self._taps[(sender, receiver)] = verdict
 
     def lose_messages_to(self, name: str) -> None:
         """Agent `name` is dead (its processor killed): from now on every message to it is lost on
-        arrival — a sink reads each channel into its mail box — and its mail box never restarts."""
+        arrival, its mail box never restarts, and what it had queued but not yet sent is lost with
+        its transputer (a message already on a link still lands)."""
         port = self.ports[name]
         port.started = True
-        for wire in self._incoming[name]:
-            if wire._reader is None or wire._reader.state != "live":
-                wire._reader = None
-                self.kernel.spawn(_sink(wire), name=f"{wire.name}.lost", daemon=True, channels=(wire,))
+        port.dead = True
+        for pair in self._outgoing[name].values():
+            pair.express.clear()
+            pair.ordinary.clear()
 
     def _connect(self, sender: str, receiver: str) -> None:
-        """Channel sender → receiver's mail box, and the courier on the sender's side that writes it.
-        Pairs with no route get no channel; sending between them raises NoRouteError."""
+        """The route sender → receiver and the pair's queue. Pairs with no route get none; sending
+        between them raises NoRouteError."""
         src, dst = self.ports[sender].processor, self.ports[receiver].processor
         try:
             wire = self.kernel.channel(f"{sender}->{receiver}", src=src, dst=dst)
         except RuntimeModelError:
             return
-        give = self.kernel.channel(f"{sender}->{receiver}.give")
-        idle = [False]            # the courier waits reading `give` (its queues are empty)
-        express_out, ordinary_out = deque(), deque()
-        self._incoming[receiver].append(wire)
-        self._outgoing[sender][receiver] = (idle, give, express_out, ordinary_out, self.ports[receiver])
-        self.kernel.spawn(_courier(idle, give, wire, express_out, ordinary_out, self._taps),
-                          name=f"{sender}->{receiver}.courier", processor=src, priority=HIGH,
-                          daemon=True, channels=(give, wire))
+        self._outgoing[sender][receiver] = _Pair(wire.name, getattr(wire, "route", ()), self.ports[receiver])
+
+    # ----- a message in transit: no process, the kernel calls each step at its time -------------------
+
+    def _launch(self, pair: "_Pair", msg: Message) -> None:
+        """Send `msg`, the pair's next message (the pair is busy): through the tap if any, then over
+        each hop of the route, or into the receiver's inbox at once when there are none."""
+        if self._taps:
+            due = _tapped(self._taps, msg)
+            if due is None:                        # lost: the next one goes
+                self._next(pair)
+                return
+            if due > self.kernel.now:              # held until then; the pair waits behind it
+                self.kernel.call_at(due, self._depart, (pair, msg))
+                return
+        self._depart((pair, msg))
+
+    def _depart(self, item: tuple) -> None:
+        pair, msg = item
+        if self.ports[msg.sender].dead:            # held by a tap on a transputer killed since
+            self._next(pair)
+            return
+        if pair.route:
+            self._hop([pair, msg, msg.payload_bytes, 0])
+        else:
+            pair.receiver._deliver(msg)
+            self._next(pair)
+
+    def _hop(self, transit: list) -> None:
+        """Book the next link of the route (store and forward), or land the message after the last."""
+        pair, msg, nbytes, k = transit
+        route = pair.route
+        if k == len(route):
+            pair.receiver._deliver(msg)
+            self._next(pair)
+            return
+        kernel = self.kernel
+        link = route[k]
+        start, end = link.book(kernel.now, nbytes)
+        ktrace = kernel._ktrace
+        if ktrace is not None:
+            ktrace.record(kernel.now, "link", {"chan": pair.name, "from": link.source, "to": link.target,
+                                              "bytes": nbytes, "start": start, "end": end})
+        transit[3] = k + 1
+        kernel.call_at(end, self._hop, transit)
+
+    def _next(self, pair: "_Pair") -> None:
+        """The pair's message has landed (or was lost): send its next, express first; idle if none."""
+        if pair.express:
+            self._launch(pair, pair.express.popleft())
+        elif pair.ordinary:
+            self._launch(pair, pair.ordinary.popleft())
+        else:
+            pair.busy = False
 
     def _mailbox(self, port: AgentPort) -> Generator:
-        """The mail box of Fig. 2: buffer incoming messages, queue outgoing ones, answer the control module."""
-        kernel, trace = self.kernel, self.kernel.trace
+        """The mail box of Fig. 2, answering its control module: hand over the inbox, say whether a
+        future's reply is in, wait for a reply until its deadline. Messages land without it."""
         ctl, resp = port._ctl, port._resp
-        incoming = self._incoming[port.name]
-        outgoing = self._outgoing[port.name]
-        express_in: deque[Message] = deque()
-        ordinary_in: deque[Message] = deque()
-        expected = port._expected             # ids of now/future messages whose replies are held
-        replies: dict[str, Message] = {}
-        waiting: tuple[str, float | None, bool] | None = None   # (id, deadline, drop on timeout)
-
-        def deliver(msg: Message) -> None:
-            if trace is not None:
-                trace.emit("receive", msg=msg)
-            if msg.reply_to is not None and msg.reply_to in expected:
-                expected.discard(msg.reply_to)
-                replies[msg.reply_to] = msg
-            elif port.capacity is not None and port.pending >= port.capacity:
-                # full: drop the newest, so the agent still reads what came first, in order
-                port.overflowed += 1
-                if trace is not None:
-                    trace.emit("mailbox_overflow", agent=port.name, msg=msg.msg_id, sender=msg.sender,
-                               capacity=port.capacity, dropped=port.overflowed)
-            else:
-                (express_in if msg.express else ordinary_in).append(msg)
-                port.pending += 1
-                port.arrivals += 1
-                if port.on_arrival is not None:
-                    port.on_arrival(msg)
-
-        # The guards are built once and updated in place (ctl, every incoming wire, the reply
-        # timeout); rebuilt only if the connections changed. The kernel reads them only while this
-        # process waits in the ALT. Outgoing messages to other agents do not pass through here:
-        # AgentPort._post puts them in this mail box's queue for the receiver (or hands them to its
-        # idle courier); the courier empties that queue, express first, before it waits again.
-        shape = None
+        expected, replies = port._expected, port._replies
+        express_in, ordinary_in = port._express_in, port._ordinary_in
+        timeout_guard = Timeout(0.0, when=False)
+        command = alt(Input(ctl), Input(port._bell), timeout_guard)
         while True:
-            if shape != len(incoming):
-                shape = len(incoming)
-                timeout_guard = Timeout(0.0, when=False)
-                guards = [Input(ctl)]
-                guards += [Input(ch) for ch in incoming]
-                guards.append(timeout_guard)
-                command = alt(*guards)
-            deadline = waiting[1] if waiting is not None else None
-            if deadline is not None:
-                timeout_guard.time = deadline
+            waiting = port._waiting
+            if waiting is not None and waiting[1] is not None:
+                timeout_guard.time = waiting[1]
                 timeout_guard.when = True
             else:
                 timeout_guard.time = 0.0
                 timeout_guard.when = False
-            i, value = yield command
+            i, request = yield command
             if i == 0:
-                request = value
-                if request[0] == "send":
-                    msg = request[1]
-                    if msg.mode is not Mode.PAST:
-                        expected.add(msg.msg_id)
-                    if msg.receiver == port.name:
-                        deliver(msg)
-                    else:
-                        queues = outgoing[msg.receiver]
-                        queues[4]._start()          # the receiver's mail box will be needed
-                        idle = queues[0]
-                        if idle[0]:
-                            idle[0] = False
-                            yield queues[1].write(msg)
-                        else:
-                            (queues[2] if msg.express else queues[3]).append(msg)
-                elif request[0] == "take":
+                kind = request[0]
+                if kind == "take":
                     batch = list(express_in) + list(ordinary_in)
                     express_in.clear()
                     ordinary_in.clear()
                     port.pending = 0
                     yield resp.write(batch)
-                elif request[0] == "poll":
+                elif kind == "poll":
                     yield resp.write(replies.pop(request[1], None))
                 else:   # ("await", id, deadline, drop_on_timeout)
-                    waiting = (request[1], request[2], request[3])
-            elif i <= len(incoming):
-                deliver(value)
+                    port._waiting = (request[1], request[2], request[3])
+            # i == 1: the bell, the awaited reply has landed; i == 2: its deadline
+            waiting = port._waiting
             if waiting is not None:
                 msg_id, deadline, drop = waiting
                 if msg_id in replies:
-                    waiting = None
+                    port._waiting = None
                     yield resp.write(replies.pop(msg_id))
-                elif deadline is not None and kernel.now >= deadline:
-                    waiting = None
+                elif deadline is not None and port.kernel.now >= deadline:
+                    port._waiting = None
                     if drop:
                         expected.discard(msg_id)
                     yield resp.write(TIMEOUT)
 
 
-def _courier(idle: list, give: Any, wire: Any, express_out: deque, ordinary_out: deque,
-             taps: dict | None = None) -> Generator:
-    """Write one receiver's messages on the wire (blocking), express first: take the next from the
-    queues the mail box fills while this courier is busy (they share the sender's transputer), or,
-    with both empty, mark itself idle and wait for the mail box to hand one over on `give`.
-    With a tap on the pair (`MessageBus.tap`, fault injection) the message may be lost or held."""
-    while True:
-        if express_out:
-            msg = express_out.popleft()
-        elif ordinary_out:
-            msg = ordinary_out.popleft()
-        else:
-            idle[0] = True
-            msg = yield give.read()
-        if taps:
-            due = _tapped(taps, msg)
-            if due is None:
-                continue
-            if due > msg.sent_at:
-                yield after(due)
-        yield wire.write(msg)
+class _Pair:
+    """One connected ordered pair: the route's link directions (empty on one processor), the
+    receiving port, and the messages waiting for the one in transit to land."""
 
+    __slots__ = ("name", "route", "receiver", "busy", "express", "ordinary")
 
-def _sink(wire: Any) -> Generator:
-    """Read and forget every message on `wire`: the far end of a dead link."""
-    while True:
-        yield wire.read()
+    def __init__(self, name: str, route: tuple, receiver: AgentPort):
+        self.name = name
+        self.route = route
+        self.receiver = receiver
+        self.busy = False                  # a message of this pair is in transit (or held by a tap)
+        self.express: deque[Message] = deque()
+        self.ordinary: deque[Message] = deque()
 
 
 def _tapped(taps: dict, msg: Message) -> float | None:
-    """The tap's verdict on `msg`: None (lost) or the time it may go on the wire (its send time
-    when the pair has no tap)."""
+    """The tap's verdict on `msg`: None (lost) or the time it may leave (its send time when the pair
+    has no tap)."""
     tap = taps.get((msg.sender, msg.receiver))
     return msg.sent_at if tap is None else tap(msg)

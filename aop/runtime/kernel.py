@@ -351,6 +351,31 @@ class Kernel:
             ch._value = None
             self._wake(w, _Control("throw", ChannelPoisoned(ch.name)))
 
+    def call_at(self, t: float, fn: Any, value: Any) -> None:
+        """Call `fn(value)` from the loop at virtual time `t` (>= now), in the order scheduled: how
+        the message layer moves a message in transit without a process."""
+        heapq.heappush(self._heap, (t, next(self._seq), _CALL, fn, value, 0))
+
+    def post(self, ch: Channel, value: Any) -> bool:
+        """Hand `value` to the process waiting to read `ch` (a plain read, or an ALT with an input
+        guard on `ch`), from outside any process: it is woken as if a writer had just arrived and
+        nobody waits for the write to complete. False (nothing done) if no reader is waiting there."""
+        r = ch._reader
+        if r is None:
+            return False
+        if r.alt is None:
+            ch._reader = None
+            self._wake(r, value)
+            return True
+        if r.alt_woken:
+            return False
+        guards = r.alt.guards
+        i = next(j for j, g in enumerate(guards) if g.__class__ is Input and g.channel is ch)
+        self._alt_withdraw(r)
+        r.alt_woken = True
+        self._wake(r, _Control("fire", (i, value)))
+        return True
+
     # ----- faults -----------------------------------------------------------------------------------
 
     def kill_processor(self, name: str) -> list[Process]:
@@ -737,6 +762,8 @@ class Kernel:
     def _resume_control(self, proc: Process, ctl: _Control) -> Any:
         if ctl.kind == "throw":
             return proc.throw(ctl.payload)
+        if ctl.kind == "fire":           # post() chose this ALT's guard: (index, value)
+            return proc.send(ctl.payload)
         if ctl.kind == "rescan":
             cmd = proc.alt
             self._alt_withdraw(proc)

@@ -14,7 +14,7 @@
     system.run(until=10.0)
     system.agents["pilot"].mind.believes("altitude")
 
-Agents are connected (a channel and a courier each way) only to the agents they name in their sends,
+Agents are connected (a route and a queue each way) only to the agents they name in their sends,
 or to every agent when a send's target is a variable, or to `talks_to`; external ports are connected
 to every agent. Commands that actions produce reach the world through the environment object given
 in the agent's spec (`ctx.env` in a primitive), or as messages to an external port.

@@ -15,7 +15,7 @@ angle in degrees as the scenario lists it (`60`, `90.0`) or its transducer name 
 beam). `parse_fault(text)` checks the syntax and the numbers; `check_faults(specs, scenario)` also
 checks the names against the scenario. Both raise `FaultSpecError` naming the spec.
 
-`FaultInjector(built, faults, seed)` applies them: message faults tap the sender's courier
+`FaultInjector(built, faults, seed)` applies them: message faults tap the sender's queue
 (`MessageBus.tap`), kills are timed world processes calling `Kernel.kill_processor` and
 `MessageBus.lose_messages_to`, sonar faults filter the World's pings. Every random draw comes from
 the scenario seed's "faults" stream, one child Generator per fault in spec order. Each activation,
