@@ -248,7 +248,7 @@ def ring_markdown(r: dict) -> str:
         f"| ABCM mail box processes | {r['abcm_us']:.0f} |",
         f"| {TRANSIT} | {r['transit_us']:.0f} |",
         f"| agents (interpreters: control modules, actions) | {r['agents_us']:.0f} |",
-        f"| unplaced processes (the doorbells that wake sleeping agents) | {r['world_us']:.0f} |",
+        f"| unplaced processes (doorbell pokes: only when a timer wake races a message) | {r['world_us']:.0f} |",
         f"| building the ring | {r['build_us']:.0f} |",
         f"| **total** | **{r['total_us']:.0f}** |"])
 

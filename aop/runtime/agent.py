@@ -342,7 +342,10 @@ class RuntimeAgent:
             self.interp.express += 1
         if self._sleeping:
             self._sleeping = False
-            self.kernel.spawn(_poke(self._doorbell), f"{self.name}.doorbell")
+            # ring the doorbell at once (no process); a control module already woken by its timer
+            # and not yet resumed gets the poke process, so the doorbell still wins its rescan
+            if not self.kernel.post(self._doorbell, None):
+                self.kernel.spawn(_poke(self._doorbell), f"{self.name}.doorbell")
 
     def _miss(self, k: int, where: str) -> None:
         if k > self._last_missed:
@@ -361,8 +364,9 @@ class RuntimeAgent:
         self._port_held = False
         if self._actions_want_port:
             self._actions_want_port = False
-            # the actions process is blocked on _port_waiter; hand it over at once
-            self.kernel.spawn(_poke(self._port_waiter), f"{self.name}.port.handover")
+            # the actions process is blocked on _port_waiter; hand it over at once (no process)
+            if not self.kernel.post(self._port_waiter, None):
+                self.kernel.spawn(_poke(self._port_waiter), f"{self.name}.port.handover")
 
     def _acquire_port(self) -> Generator:
         while self._port_held:
