@@ -247,17 +247,23 @@ def after(time: float) -> Wait:
     return Wait(time)
 
 
-_DELAYS: dict = {}   # delay commands by duration: a periodic process yields the same one each tick
+class _Delays(dict):
+    """Delay commands by duration: a periodic process yields the same one each tick (commands are
+    immutable, so equal durations share one). A miss makes it; past 1024 durations the cache starts
+    again."""
+
+    def __missing__(self, seconds: float) -> Delay:
+        if len(self) >= 1024:
+            self.clear()
+        cmd = self[seconds] = Delay(seconds)
+        return cmd
 
 
-def delay(seconds: float) -> Delay:
-    """Timer: wait `seconds` of virtual time. (Commands are immutable, so equal durations share one.)"""
-    cmd = _DELAYS.get(seconds)
-    if cmd is None:
-        if len(_DELAYS) >= 1024:
-            _DELAYS.clear()
-        cmd = _DELAYS[seconds] = Delay(seconds)
-    return cmd
+_DELAYS = _Delays()
+
+delay = _DELAYS.__getitem__
+"""`delay(seconds)`: timer, wait `seconds` of virtual time; returns a `Delay` command. It is the
+cache's own lookup (a C call, no Python frame: the hot path of every periodic process)."""
 
 
 def compute(seconds: float = 0.0, instructions: float = 0.0, flops: float = 0.0) -> Compute:

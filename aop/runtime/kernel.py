@@ -255,7 +255,6 @@ class Kernel:
         self._halt: _HaltRequest | None = None
         self._trace = trace
         self._ktrace = _kernel_trace(trace)   # the trace if it keeps any kernel kind, else None
-        self.current: Process | None = None
         self.started = False
         if trace is not None:
             trace.clock = lambda: self.now
@@ -464,6 +463,7 @@ class Kernel:
         # a periodic process does at once; every other path pops it first. Pushes meanwhile have
         # larger keys (time >= now, a later seq), so it stays at heap[0] until then.
         fired = False
+        limit = float("inf") if until is None else until
         untraced = trace is None     # a traced timer firing is recorded: only _fire_instant does that
         while True:
             if ready:
@@ -477,37 +477,53 @@ class Kernel:
                 if fired:
                     heappop(heap)
                     fired = False
-                if not heap:
+                try:
+                    t, _, kind, proc, value, token = heap[0]
+                except IndexError:               # no event left
                     break
-                top = heap[0]
-                t = top[0]
-                if until is not None and t > until:
+                if t > limit:
                     self.now = float(until)
                     return RunResult(StopReason.UNTIL, self.now)
                 self.now = t
-                kind = top[2]
-                if (top[3].cpu is None and untraced if kind == _TIMER else kind == _GRANT or kind == _WAKE) and (
+                if (kind == _TIMER and untraced and proc.cpu is None or kind == _GRANT or kind == _WAKE) and (
                         (n := len(heap)) == 1 or (heap[1][0] != t and (n == 2 or heap[2][0] != t))):
                     # the only event of this instant resumes one process: resume it at once (the
                     # ready queue is empty) and leave its entry to be replaced by the next push
-                    proc = top[3]
-                    if kind == _GRANT and top[5] != proc.token:
+                    if kind == _GRANT and token != proc.token:
                         heappop(heap)            # the grant of a preempted burst: nothing to resume
                         continue
-                    value = top[4]
                     fired = True
                 else:
                     self._fire_instant(t, heap, append, trace, wake, cpu_wake)
                     continue
-            self.current = proc
             try:
-                if value.__class__ is _Control:
-                    cmd = self._resume_control(proc, value)
-                else:
+                if value is None or value.__class__ is not _Control:
                     cmd = proc.send(value)
+                else:
+                    cmd = self._resume_control(proc, value)
                 while cmd is not None:
                     cls = cmd.__class__
-                    if cls is Read:
+                    if cls is Delay or cls is Wait:
+                        now = self.now
+                        t = now + cmd.seconds if cls is Delay else cmd.time
+                        if t <= now:
+                            cmd = proc.send(None)
+                            continue
+                        if fired:
+                            heapreplace(heap, (t, next(seq), _TIMER, proc, None, 0))
+                            fired = False
+                        else:
+                            heappush(heap, (t, next(seq), _TIMER, proc, None, 0))
+                        proc.waiting = cmd
+                        cpu = proc.cpu
+                        if cpu is not None:
+                            if cpu.queues[0] or cpu.queues[1]:
+                                cpu_release(cpu)
+                            else:
+                                cpu.running = None
+                                cpu.compute_end = _NEG_INF
+                        break
+                    elif cls is Read:
                         ch = cmd.channel
                         w = ch._writer
                         if w is not None:
@@ -552,26 +568,6 @@ class Kernel:
                         proc.waiting = cmd
                         if proc.cpu is not None:
                             cpu_release(proc.cpu)
-                        break
-                    elif cls is Wait or cls is Delay:
-                        now = self.now
-                        t = cmd.time if cls is Wait else now + cmd.seconds
-                        if t <= now:
-                            cmd = proc.send(None)
-                            continue
-                        if fired:
-                            heapreplace(heap, (t, next(seq), _TIMER, proc, None, 0))
-                            fired = False
-                        else:
-                            heappush(heap, (t, next(seq), _TIMER, proc, None, 0))
-                        proc.waiting = cmd
-                        cpu = proc.cpu
-                        if cpu is not None:
-                            if cpu.queues[0] or cpu.queues[1]:
-                                cpu_release(cpu)
-                            else:
-                                cpu.running = None
-                                cpu.compute_end = _NEG_INF
                         break
                     elif (cls is Compute or cls is ComputeThenWait) and proc.cpu is not None and (
                             proc.priority == HIGH or not proc.cpu.queues[HIGH]):
