@@ -170,9 +170,7 @@ class AgentPort:
         self.kernel = bus.kernel
         self.name = name
         self.processor = processor
-        self._ctl = self.kernel.channel(f"{name}.ctl")
-        self._resp = self.kernel.channel(f"{name}.resp")
-        self._bell = self.kernel.channel(f"{name}.bell")   # rung when the awaited reply lands
+        self._ctl = self._resp = self._bell = None    # made with the mail box process (_start)
         self._express_in: deque[Message] = deque()
         self._ordinary_in: deque[Message] = deque()
         self._replies: dict[str, Message] = {}             # replies held for a now/future handle
@@ -191,6 +189,10 @@ class AgentPort:
         """Start the mail box process if it has not started yet (before the first request to it)."""
         if not self.started:
             self.started = True
+            kernel, name = self.kernel, self.name
+            self._ctl = kernel.channel(f"{name}.ctl")
+            self._resp = kernel.channel(f"{name}.resp")
+            self._bell = kernel.channel(f"{name}.bell")   # rung when the awaited reply lands
             self.bus._start_mailbox(self)
 
     def _message(self, receiver: str, performative: Performative, content: Any, mode: Mode,
