@@ -134,6 +134,9 @@ class RuntimeAgent:
         waited = False                     # the last command already waited until tick k's time
         idle_version = -1                  # mind version at the end of the last tick that did nothing
         trace_kinds = getattr(kernel.trace, "kinds", None)   # a trace that leaves "tick" out: no event
+        # the tick's charge-and-wait command, refilled each tick: the kernel reads it when it is
+        # yielded (and, while the burst runs, its wait time), never after this process resumes
+        charge = ComputeThenWait(0.0, 0.0, 0.0, 0.0)
         while True:
             if not waited:
                 yield after(start + k * period)
@@ -202,9 +205,10 @@ class RuntimeAgent:
                     yield compute(instructions=spent)
                 ended = kernel.now
             elif spent:
-                # charge the tick and wait for the next one in one command (compute_then_after;
-                # spent > 0 here, so built directly)
-                ended = yield ComputeThenWait(0.0, spent, 0.0, next_t)
+                # charge the tick and wait for the next one in one command (compute_then_after)
+                charge.instructions = spent
+                charge.time = next_t
+                ended = yield charge
             else:
                 ended = kernel.now
             waited = ended < next_t and spent > 0 and kernel.now >= next_t
