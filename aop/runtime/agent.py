@@ -142,7 +142,7 @@ class RuntimeAgent:
                 yield after(start + k * period)
             self._ticks += 1
             mind.tick = k
-            trace = kernel.trace
+            trace = kernel._trace         # the property's value, without the call
             if trace is not None and (trace_kinds is None or "tick" in trace_kinds):
                 trace.emit("tick", agent=self.name, tick=k)
             messages = None
@@ -475,7 +475,7 @@ class RuntimeAgent:
         """call_primitive for a plain function binding (same charge and trace, no generator)."""
         interp = self.interp
         interp.instructions += interp.costs.primitive if binding.instructions is None else binding.instructions
-        trace = self.kernel.trace
+        trace = self.kernel._trace
         if trace is not None:
             trace.emit("action", agent=self.name, action=name, args=list(args))
         return binding.fn(self.ctx, *args)

@@ -332,7 +332,9 @@ def _compare_condition(node: ast.Compare) -> ConditionFn:
         except Unbound:
             return ()
         if ordering:
-            if not (_is_number(a) and _is_number(b)):
+            ta, tb = a.__class__, b.__class__      # the plain int / float case without a call
+            if not ((ta is float or ta is int) and (tb is float or tb is int)) and not (
+                    _is_number(a) and _is_number(b)):
                 return ()
             return (env,) if op(a, b) else ()
         return (env,) if same(a, b) == equal else ()

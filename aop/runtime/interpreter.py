@@ -465,7 +465,8 @@ class Interpreter:
 
     def fire_rules(self) -> None:
         """Stage 2: every commitment rule without a message condition whose mental condition holds."""
-        self.derive(tick=True)
+        if self.compiled.derivations:
+            self.derive(tick=True)
         for rule in self.compiled.mental_rules:
             self.instructions += self.costs.rule
             solutions = (({},) if rule.condition is None else rule.condition({}, self))
