@@ -1,4 +1,4 @@
-"""Interpreter speed: 1000 counting agents (against python-agentspeak 0.2.2) and a 500-agent token ring.
+"""Interpreter speed: 1000 and 10,000 counting agents (against python-agentspeak 0.2.2), a 500-agent token ring.
 
 `interpreter.counting` is the workload of python-agentspeak's examples/counting: each agent holds a
 counter belief and increments it by a rule until 5. Both sides build their 1000 agents from source
@@ -134,7 +134,12 @@ def benchmarks(quick: bool) -> list[dict]:
     hop_s = _last_ring_time[0] / passes
     assert run_ring_simpy(500, passes, hop_s) == passes
     ring_simpy = best_time(lambda: run_ring_simpy(500, passes, hop_s), 3)
+    big = 10_000
+    ours_big = best_time(lambda: run_counting(big), 1 if quick else 2)
+    theirs_big = best_time(lambda: run_agentspeak(big), 1 if quick else 2)
     return [row("interpreter.token_ring", passes / ring, "messages/s",
                 anchor=f"simpy Store ring, same hop time", anchor_value=passes / ring_simpy),
             row("interpreter.counting", n / ours, "agents counted/s", anchor="python-agentspeak 0.2.2",
-                anchor_value=n / theirs)]
+                anchor_value=n / theirs),
+            row("interpreter.counting_10k", big / ours_big, "agents counted/s",
+                anchor="python-agentspeak 0.2.2", anchor_value=big / theirs_big)]

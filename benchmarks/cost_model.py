@@ -16,7 +16,9 @@ The floor of each part is measured in the same script on the same inputs, replay
 - kernel: bare generator resumptions through a deque, one per process resumption of the run;
 - plant and interpreter: their measured cost (not redesigned here; the plant is the same code the
   plain-Python reference loop runs).
-The limit of the design is the sample period over the sum of the floors. The timed wrappers cost a
+The limit of the design is the sample period over the sum of the floors. The same script splits
+the token ring's time per message, and the counting benchmark's per agent tick into the kernel
+alone (bare processes on the same timeline) and the interpreter. The timed wrappers cost a
 few hundred ns per call; the untimed run beside them gives the real-time factor without them.
 """
 
@@ -48,13 +50,15 @@ clock = time.thread_time
 
 
 class Meter:
-    """Accumulated CPU seconds and calls per part, from wrapped functions (no double counting of a
-    part inside itself: a re-entrant call is not timed again)."""
+    """Accumulated CPU seconds and calls per part, from wrapped functions, each part exclusive: a
+    re-entrant call is not timed again, and a part timed inside another (navigation inside a plant
+    step, a trace event inside a message's landing) is taken out of the outer one."""
 
     def __init__(self) -> None:
         self.seconds: Counter = Counter()
         self.calls: Counter = Counter()
         self._inside: set = set()
+        self._stack: list = []
         self._undo: list = []
         self.current = "setup"              # the kind of process running now (set by the kernel wrapper)
         self.by_kind: Counter = Counter()   # seconds of the timed parts, per kind of process
@@ -67,15 +71,19 @@ class Meter:
         def timed(*args, **kwargs):
             if part in meter._inside:
                 return original(*args, **kwargs)
-            top = not meter._inside          # parts inside parts (navigation in a plant step)
+            stack = meter._stack
             meter._inside.add(part)
+            stack.append(part)
             start = clock()
             try:
                 return original(*args, **kwargs)
             finally:
                 spent = clock() - start
                 meter.seconds[part] += spent
-                if top:
+                stack.pop()
+                if stack:
+                    meter.seconds[stack[-1]] -= spent
+                else:
                     meter.by_kind[meter.current] += spent
                     meter.calls_by_kind[meter.current] += 1
                 meter.calls[part] += 1
@@ -253,6 +261,63 @@ def ring_markdown(r: dict) -> str:
         f"| **total** | **{r['total_us']:.0f}** |"])
 
 
+def counting_model(n: int, repeat: int) -> dict:
+    """Where the time of one agent tick of `interpreter.counting` goes: the build per agent, the
+    run per agent tick, and the kernel alone on the same timeline (n bare processes on one
+    transputer, each yielding the same charge-and-wait command per tick as a control module, with
+    the CPU charge its ticks had); the interpreter is the rest of the run."""
+    import bench_interpreter
+    from aop.lang import parse_source
+    from aop.runtime import Kernel as RuntimeKernel
+    from aop.runtime.channels import ComputeThenWait, after
+    from aop.runtime.system import AgentSpec, System
+    bench_interpreter.run_counting(n)                       # warm up (parse cache, imports)
+    ticks = 6                                                # t = 0 … 5 s
+    build = run = kernel = float("inf")
+    for _ in range(repeat):
+        start = clock()
+        agent = parse_source(bench_interpreter.COUNTING_AOP, "counting.aop").agents[0]
+        k = RuntimeKernel()
+        k.add_processor("t0")
+        system = System(k, [AgentSpec(agent, bench_interpreter.counting_actions, processor="t0",
+                                      name=f"counter{i}") for i in range(n)])
+        built = clock()
+        system.run(until=5.5)
+        done = clock()
+        build, run = min(build, built - start), min(run, done - built)
+        busy = k.processors["t0"].busy_s
+        instructions = (busy - k.processors["t0"].switches * k.processors["t0"].cost.switch_s) \
+            * k.processors["t0"].cost.instructions_per_s / (n * ticks)
+
+        def bare():
+            yield after(0.0)
+            for i in range(ticks):
+                yield ComputeThenWait(0.0, instructions, 0.0, float(i + 1))
+
+        start = clock()
+        k = RuntimeKernel()
+        k.add_processor("t0")
+        for _ in range(n):
+            k.spawn(bare(), processor="t0", daemon=True)
+        k.run(until=5.5)
+        kernel = min(kernel, clock() - start)
+    per_tick = 1e6 / (n * ticks)
+    return {"agents": n, "build_us_per_agent": 1e6 * build / n, "run_us_per_tick": run * per_tick,
+            "kernel_us_per_tick": kernel * per_tick, "interpreter_us_per_tick": (run - kernel) * per_tick}
+
+
+def counting_markdown(r: dict) -> str:
+    return "\n".join([
+        f"Counting agents ({r['agents']} on one transputer, 6 ticks each), CPU time, best of the repeats:", "",
+        "| part | µs |", "|---|---:|",
+        f"| build, per agent (parse once, specs, mind, mail box port, spawn) | {r['build_us_per_agent']:.1f} |",
+        f"| run, per agent tick | {r['run_us_per_tick']:.1f} |",
+        f"| of which the kernel alone (timer, CPU grant after the switch, end of the charged burst) "
+        f"| {r['kernel_us_per_tick']:.1f} |",
+        f"| of which the interpreter (the cycle's four stages and the action) | "
+        f"{r['interpreter_us_per_tick']:.1f} |"])
+
+
 def instrumented_run(duration: float) -> dict:
     """One instrumented run: CPU seconds per part, resumptions, events and the inputs to replay."""
     scenario = load("sim-steep-cooperative").with_overrides({"duration_s": duration})
@@ -338,8 +403,6 @@ def instrumented_run(duration: float) -> dict:
     events = result.trace.events
     kinds = Counter(e["kind"] for e in events)
     seconds = dict(meter.seconds)
-    # _step includes _navigate: keep the parts exclusive
-    seconds["plant (vehicle, autopilot, sensors)"] -= seconds.get("navigation", 0.0)
     for part, calls in meter.calls.items():
         seconds[part] -= calls * cost["part_in"]
     return {"total": total, "seconds": seconds, "calls": dict(meter.calls), "events": events,
@@ -539,11 +602,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     m = model(args.duration, args.repeat)
     ring = ring_model(500, 4000)
+    counting = counting_model(1000, max(args.repeat, 3))
     if args.write:
         write_block(args.write, "cost_model", markdown(m))
         write_block(args.write, "ring_model", ring_markdown(ring))
-    print(markdown(m) + "\n\n" + ring_markdown(ring) if args.markdown or args.write
-          else json.dumps({"closed_loop": m, "token_ring": ring}, indent=2))
+        write_block(args.write, "counting_model", counting_markdown(counting))
+    print(markdown(m) + "\n\n" + ring_markdown(ring) + "\n\n" + counting_markdown(counting)
+          if args.markdown or args.write
+          else json.dumps({"closed_loop": m, "token_ring": ring, "counting": counting}, indent=2))
     return 0
 
 

@@ -171,8 +171,8 @@ class AgentPort:
         self.name = name
         self.processor = processor
         self._ctl = self._resp = self._bell = None    # made with the mail box process (_start)
-        self._express_in: deque[Message] = deque()
-        self._ordinary_in: deque[Message] = deque()
+        self._express_in: list[Message] = []     # the inbox (lists: a deque per agent is 600 bytes)
+        self._ordinary_in: list[Message] = []
         self._replies: dict[str, Message] = {}             # replies held for a now/future handle
         self._waiting: tuple[str, float | None, bool] | None = None   # (id, deadline, drop on timeout)
         self.dead = False          # its processor was killed: what lands here is lost
@@ -477,7 +477,7 @@ class MessageBus:
             if i == 0:
                 kind = request[0]
                 if kind == "take":
-                    batch = list(express_in) + list(ordinary_in)
+                    batch = express_in + ordinary_in      # a new list
                     express_in.clear()
                     ordinary_in.clear()
                     port.pending = 0
