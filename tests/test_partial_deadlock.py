@@ -108,7 +108,7 @@ def test_daemons_waiting_for_ever_are_not_a_deadlock():
             x = yield requests.read()
             yield answers.write(x)
 
-    def courier(ready, wire):             # waits by offering "ready" (as the ABCM couriers do)
+    def courier(ready, wire):             # waits by offering "ready" (a server that writes first)
         while True:
             yield ready.write(None)
             yield wire.write(None)
@@ -124,7 +124,7 @@ def test_daemons_waiting_for_ever_are_not_a_deadlock():
     assert find_partial_deadlock(kernel) is None
 
 
-def test_an_abcm_system_of_idle_mail_boxes_and_couriers_is_not_a_deadlock():
+def test_an_abcm_system_of_idle_mail_boxes_is_not_a_deadlock():
     from aop.runtime.abcm import INFORM, MessageBus
 
     kernel = Kernel()

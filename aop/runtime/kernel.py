@@ -305,7 +305,7 @@ class Kernel:
         """Start a generator as a process (it first runs at the current time, after its CPU switch).
 
         `processor` names a processor or a placed agent (None: unplaced). `daemon=True` marks a server
-        process (mailbox, courier) whose waiting forever is not a deadlock. `channels` lists the
+        process (a mail box) whose waiting forever is not a deadlock. `channels` lists the
         channel ends it owns (poison spreads to them, deadlock reports follow them); None finds them
         among the generator's arguments.
         """
