@@ -1,4 +1,4 @@
-"""The closed loop's speed: simulated seconds per wall second for sim-steep-cooperative.
+"""The closed loop's speed: simulated seconds per CPU second for sim-steep-cooperative.
 
 Ours: the whole system — three agents interpreted on their transputers, ABCM/1 messages over the
 links, the plant, sonar, navigation filter and occupancy grid, and the agent-level trace hashed.
@@ -19,7 +19,7 @@ from aop.scenario.runner import run_scenario
 
 
 def benchmarks(quick: bool) -> list[dict]:
-    """Row `closed_loop.realtime_factor` (sim time / wall time) with the reference loop as anchor."""
+    """Row `closed_loop.realtime_factor` (simulated time / CPU time) with the reference loop as anchor."""
     seconds = 60.0 if quick else 300.0
     scenario = load("sim-steep-cooperative").with_overrides({"duration_s": seconds})
     sim_time = {}

@@ -4,7 +4,7 @@
 counter belief and increments it by a rule until 5. Both sides build their 1000 agents from source
 and run them to the end, in the same run; the row is agents counted per second (build + run).
 `interpreter.token_ring` passes one token around a ring of 500 agents (an INFORM to the successor
-at each tick that holds the token); messages per second of wall time. Its anchor is the same ring in
+at each tick that holds the token); messages per CPU second. Its anchor is the same ring in
 SimPy: 500 processes, one Store each as the mail box, each hop waiting the virtual time a hop takes
 in ours (so both simulate the same timeline), with no interpreter at all: the row says what the
 agents' minds and ABCM/1 cost on top of a bare discrete-event message pass.

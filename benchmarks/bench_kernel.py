@@ -2,7 +2,7 @@
 
 commstime is the classic occam network: prefix → delta → (consumer, successor → prefix), with a
 SEQ delta (it outputs to the consumer, then to the successor, as in the classic occam version).
-Each loop is 4 communications; we report communications per wall-clock second. The SimPy anchor is
+Each loop is 4 communications; we report communications per CPU second. The SimPy anchor is
 a ping-pong between two processes over two simpy Stores, counting one communication per item that
 passes (a put matched by a get), the closest SimPy has to a rendezvous.
 """

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 from common import best_time, row
 
@@ -38,9 +39,9 @@ def benchmarks(quick: bool) -> list[dict]:
                            check=True, capture_output=True)
 
     repeat = 1 if quick else 2
-    wall = best_time(ours, repeat)
+    wall = best_time(ours, repeat, clock=time.perf_counter)     # its runs are other processes
     if outcome["failed"]:
         raise RuntimeError(f"{outcome['failed']} runs of the benchmark sweep failed")
-    wall_anchor = best_time(anchor, repeat)
+    wall_anchor = best_time(anchor, repeat, clock=time.perf_counter)
     return [row("sweep.throughput", len(specs) / wall, "runs/s",
                 anchor="sequential `aop run` subprocesses", anchor_value=len(specs) / wall_anchor)]

@@ -6,13 +6,16 @@ import time
 from typing import Callable
 
 
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    """The best wall time of `repeat` calls of `fn`, in seconds (the least disturbed run)."""
+def best_time(fn: Callable[[], object], repeat: int,
+              clock: Callable[[], float] = time.process_time) -> float:
+    """The best time of `repeat` calls of `fn`, in seconds (the least disturbed run): CPU time of
+    this process by default, so other jobs on a loaded machine count as little as they can; pass
+    `clock=time.perf_counter` for work done in other processes."""
     best = float("inf")
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     return best
 
 

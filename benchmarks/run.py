@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -29,8 +30,12 @@ BARS = {"closed_loop.realtime_factor": ("ratio", 0.6),
 
 def markdown(rows: list[dict], quick: bool) -> str:
     """The rows as a Markdown table with each row's bar and whether this run meets it."""
-    lines = [f"benchmarks/run.py{' --quick' if quick else ''}: wall time, best of the repeats, "
-             f"each row beside its anchor in the same run.", "",
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines = [f"benchmarks/run.py{' --quick' if quick else ''}: CPU time of the benchmark process "
+             f"(sweep.throughput: wall time, its runs are subprocesses), best of the repeats, "
+             f"each row beside its anchor in the same run; the machine's load average was {load:.1f} "
+             f"when the table was written ({os.cpu_count()} cores): on a loaded machine the values "
+             f"fall and the ratios scatter.", "",
              "| row | ours | unit | anchor | anchor value | ratio | bar | met |",
              "|---|---:|---|---|---:|---:|---|---|"]
     for r in rows:
