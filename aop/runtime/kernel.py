@@ -462,6 +462,9 @@ class Kernel:
         # lazily: the hot path's next push replaces it (one sift instead of a pop and a push), which
         # a periodic process does at once; every other path pops it first. Pushes meanwhile have
         # larger keys (time >= now, a later seq), so it stays at heap[0] until then.
+        # the loop's constants and command classes as locals (a local load is the cheapest)
+        LTIMER, LGRANT, LWAKE, LControl, LHIGH, LNEG_INF = _TIMER, _GRANT, _WAKE, _Control, HIGH, _NEG_INF
+        LDelay, LWait, LRead, LWrite, LCompute, LComputeThenWait = Delay, Wait, Read, Write, Compute, ComputeThenWait
         fired = False
         limit = float("inf") if until is None else until
         untraced = trace is None     # a traced timer firing is recorded: only _fire_instant does that
@@ -485,11 +488,11 @@ class Kernel:
                     self.now = float(until)
                     return RunResult(StopReason.UNTIL, self.now)
                 self.now = t
-                if (kind == _TIMER and untraced and proc.cpu is None or kind == _GRANT or kind == _WAKE) and (
+                if (kind == LTIMER and untraced and proc.cpu is None or kind == LGRANT or kind == LWAKE) and (
                         (n := len(heap)) == 1 or (heap[1][0] != t and (n == 2 or heap[2][0] != t))):
                     # the only event of this instant resumes one process: resume it at once (the
                     # ready queue is empty) and leave its entry to be replaced by the next push
-                    if kind == _GRANT and token != proc.token:
+                    if kind == LGRANT and token != proc.token:
                         heappop(heap)            # the grant of a preempted burst: nothing to resume
                         continue
                     fired = True
@@ -497,23 +500,23 @@ class Kernel:
                     self._fire_instant(t, heap, append, trace, wake, cpu_wake)
                     continue
             try:
-                if value is None or value.__class__ is not _Control:
+                if value is None or value.__class__ is not LControl:
                     cmd = proc.send(value)
                 else:
                     cmd = self._resume_control(proc, value)
                 while cmd is not None:
                     cls = cmd.__class__
-                    if cls is Delay or cls is Wait:
+                    if cls is LDelay or cls is LWait:
                         now = self.now
-                        t = now + cmd.seconds if cls is Delay else cmd.time
+                        t = now + cmd.seconds if cls is LDelay else cmd.time
                         if t <= now:
                             cmd = proc.send(None)
                             continue
                         if fired:
-                            heapreplace(heap, (t, next(seq), _TIMER, proc, None, 0))
+                            heapreplace(heap, (t, next(seq), LTIMER, proc, None, 0))
                             fired = False
                         else:
-                            heappush(heap, (t, next(seq), _TIMER, proc, None, 0))
+                            heappush(heap, (t, next(seq), LTIMER, proc, None, 0))
                         proc.waiting = cmd
                         cpu = proc.cpu
                         if cpu is not None:
@@ -521,9 +524,9 @@ class Kernel:
                                 cpu_release(cpu)
                             else:
                                 cpu.running = None
-                                cpu.compute_end = _NEG_INF
+                                cpu.compute_end = LNEG_INF
                         break
-                    elif cls is Read:
+                    elif cls is LRead:
                         ch = cmd.channel
                         w = ch._writer
                         if w is not None:
@@ -549,7 +552,7 @@ class Kernel:
                         if proc.cpu is not None:
                             cpu_release(proc.cpu)
                         break
-                    elif cls is Write:
+                    elif cls is LWrite:
                         ch = cmd.channel
                         r = ch._reader
                         if r is not None and r.alt is None:
@@ -569,19 +572,19 @@ class Kernel:
                         if proc.cpu is not None:
                             cpu_release(proc.cpu)
                         break
-                    elif (cls is Compute or cls is ComputeThenWait) and proc.cpu is not None and (
-                            proc.priority == HIGH or not proc.cpu.queues[HIGH]):
+                    elif (cls is LCompute or cls is LComputeThenWait) and proc.cpu is not None and (
+                            proc.priority == LHIGH or not proc.cpu.queues[LHIGH]):
                         cpu = proc.cpu
                         cost = cpu.cost
                         d = cmd.seconds + cmd.instructions / cost.instructions_per_s + cmd.flops / cost.flops_per_s
                         if d <= 0:
-                            cmd = proc.send(None) if cls is Compute else self._then_wait(proc, cmd)
+                            cmd = proc.send(None) if cls is LCompute else self._then_wait(proc, cmd)
                             continue
                         proc.waiting = cmd
                         end = self.now + d
                         cpu.busy_s += d
                         cpu.compute_end = end
-                        entry = ((end, next(seq), _GRANT, proc, None, proc.token) if cls is Compute else
+                        entry = ((end, next(seq), LGRANT, proc, None, proc.token) if cls is LCompute else
                                  (end, next(seq), _THEN_WAIT, proc, (cmd.time, end), proc.token))
                         if fired:
                             heapreplace(heap, entry)
