@@ -1,10 +1,10 @@
-"""Interpreter speed: 1000 counting agents (against python-agentspeak 0.2.2) and a 500-agent token ring.
+"""Interpreter speed: 1000 and 10,000 counting agents (against python-agentspeak 0.2.2), a 500-agent token ring.
 
 `interpreter.counting` is the workload of python-agentspeak's examples/counting: each agent holds a
 counter belief and increments it by a rule until 5. Both sides build their 1000 agents from source
 and run them to the end, in the same run; the row is agents counted per second (build + run).
 `interpreter.token_ring` passes one token around a ring of 500 agents (an INFORM to the successor
-at each tick that holds the token); messages per second of wall time. Its anchor is the same ring in
+at each tick that holds the token); messages per CPU second. Its anchor is the same ring in
 SimPy: 500 processes, one Store each as the mail box, each hop waiting the virtual time a hop takes
 in ours (so both simulate the same timeline), with no interpreter at all: the row says what the
 agents' minds and ABCM/1 cost on top of a bare discrete-event message pass.
@@ -134,7 +134,12 @@ def benchmarks(quick: bool) -> list[dict]:
     hop_s = _last_ring_time[0] / passes
     assert run_ring_simpy(500, passes, hop_s) == passes
     ring_simpy = best_time(lambda: run_ring_simpy(500, passes, hop_s), 3)
+    big = 10_000
+    ours_big = best_time(lambda: run_counting(big), 1 if quick else 2)
+    theirs_big = best_time(lambda: run_agentspeak(big), 1 if quick else 2)
     return [row("interpreter.token_ring", passes / ring, "messages/s",
                 anchor=f"simpy Store ring, same hop time", anchor_value=passes / ring_simpy),
             row("interpreter.counting", n / ours, "agents counted/s", anchor="python-agentspeak 0.2.2",
-                anchor_value=n / theirs)]
+                anchor_value=n / theirs),
+            row("interpreter.counting_10k", big / ours_big, "agents counted/s",
+                anchor="python-agentspeak 0.2.2", anchor_value=big / theirs_big)]

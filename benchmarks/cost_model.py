@@ -5,7 +5,8 @@
 One run of sim-steep-cooperative is instrumented: each part of the loop is timed by a wrapper around
 its entry point (thread CPU time, so the other jobs of a loaded machine do not count), and the rest
 of the run is the kernel, the ABCM/1 mail boxes and the agents' interpreters with their primitive
-actions. Each part is divided by the number of guidance samples (the pilot's 0.4 s period).
+actions. Messages in transit (the pair queues, the link bookings, the landing in the inbox) are
+timed as their own part, wherever they run (in a sender's step or a kernel call). Each part is divided by the number of guidance samples (the pilot's 0.4 s period).
 
 The floor of each part is measured in the same script on the same inputs, replayed:
 - trace: the C JSON encoder on events already converted to JSON types, plus SHA-256 of the lines;
@@ -15,7 +16,9 @@ The floor of each part is measured in the same script on the same inputs, replay
 - kernel: bare generator resumptions through a deque, one per process resumption of the run;
 - plant and interpreter: their measured cost (not redesigned here; the plant is the same code the
   plain-Python reference loop runs).
-The limit of the design is the sample period over the sum of the floors. The timed wrappers cost a
+The limit of the design is the sample period over the sum of the floors. The same script splits
+the token ring's time per message, and the counting benchmark's per agent tick into the kernel
+alone (bare processes on the same timeline) and the interpreter. The timed wrappers cost a
 few hundred ns per call; the untimed run beside them gives the real-time factor without them.
 """
 
@@ -36,6 +39,7 @@ sys.path.insert(0, str(HERE))
 
 from aop.plants import grid as grid_mod                     # noqa: E402
 from aop.plants.geometry import cast_rays_indexed           # noqa: E402
+from aop.runtime import abcm as abcm_mod                    # noqa: E402
 from aop.runtime import kernel as kernel_mod                # noqa: E402
 from aop.runtime import trace as trace_mod                  # noqa: E402
 from aop.scenario import build as build_mod                 # noqa: E402
@@ -46,13 +50,15 @@ clock = time.thread_time
 
 
 class Meter:
-    """Accumulated CPU seconds and calls per part, from wrapped functions (no double counting of a
-    part inside itself: a re-entrant call is not timed again)."""
+    """Accumulated CPU seconds and calls per part, from wrapped functions, each part exclusive: a
+    re-entrant call is not timed again, and a part timed inside another (navigation inside a plant
+    step, a trace event inside a message's landing) is taken out of the outer one."""
 
     def __init__(self) -> None:
         self.seconds: Counter = Counter()
         self.calls: Counter = Counter()
         self._inside: set = set()
+        self._stack: list = []
         self._undo: list = []
         self.current = "setup"              # the kind of process running now (set by the kernel wrapper)
         self.by_kind: Counter = Counter()   # seconds of the timed parts, per kind of process
@@ -65,15 +71,19 @@ class Meter:
         def timed(*args, **kwargs):
             if part in meter._inside:
                 return original(*args, **kwargs)
-            top = not meter._inside          # parts inside parts (navigation in a plant step)
+            stack = meter._stack
             meter._inside.add(part)
+            stack.append(part)
             start = clock()
             try:
                 return original(*args, **kwargs)
             finally:
                 spent = clock() - start
                 meter.seconds[part] += spent
-                if top:
+                stack.pop()
+                if stack:
+                    meter.seconds[stack[-1]] -= spent
+                else:
                     meter.by_kind[meter.current] += spent
                     meter.calls_by_kind[meter.current] += 1
                 meter.calls[part] += 1
@@ -90,7 +100,7 @@ class Meter:
 
 def instrument_kernel(meter: Meter, resumptions: list, resumed: Counter, inside: Counter,
                       in_run: list):
-    """Time every process resumption (per kind: mail boxes and couriers, placed agents' processes,
+    """Time every process resumption (per kind: mail boxes, placed agents' processes,
     the world's) and every Kernel.run; returns the function that undoes it."""
     original_spawn = kernel_mod.Kernel.spawn
 
@@ -98,7 +108,7 @@ def instrument_kernel(meter: Meter, resumptions: list, resumed: Counter, inside:
         proc = original_spawn(self, *args, **kwargs)
         send, throw = proc.send, proc.throw
         name = proc.name
-        kind = ("abcm" if name.endswith((".mailbox", ".courier")) else
+        kind = ("abcm" if name.endswith(".mailbox") else
                 "agents" if proc.cpu is not None else "world")
 
         def timed(resume, value):
@@ -190,11 +200,23 @@ def wrapper_overheads(n: int = 50_000) -> dict:
             "resume_in": resume_in, "resume_out": (wrapped_resume - bare_resume) / n - resume_in}
 
 
+TRANSIT = "ABCM transit (queues, links, inbox)"
+
+
+def wrap_transit(meter: Meter) -> None:
+    """Time the messages in transit: the pair queues, the link bookings, the landing in the inbox."""
+    for owner, name in ((abcm_mod.MessageBus, "_launch"), (abcm_mod.MessageBus, "_depart"),
+                        (abcm_mod.MessageBus, "_hop"), (abcm_mod.MessageBus, "_next"),
+                        (abcm_mod.AgentPort, "_deliver")):
+        meter.wrap(owner, name, TRANSIT)
+
+
 def ring_model(agents: int, passes: int) -> dict:
     """Where the time of one message of the token ring (benchmarks/bench_interpreter.py) goes."""
     import bench_interpreter
     bench_interpreter.run_ring(agents, passes)              # warm up (parse cache, imports)
     meter, resumptions, resumed, inside, in_run = Meter(), [0], Counter(), Counter(), [0.0]
+    wrap_transit(meter)
     restore = instrument_kernel(meter, resumptions, resumed, inside, in_run)
     try:
         start = clock()
@@ -202,15 +224,24 @@ def ring_model(agents: int, passes: int) -> dict:
         total = clock() - start
     finally:
         restore()
+        meter.restore()
     us = lambda s: 1e6 * s / passes                          # noqa: E731
     cost = wrapper_overheads()
     n = resumptions[0]
-    kernel = in_run[0] - sum(inside.values()) - n * cost["resume_out"]
+
+    def net(kind: str) -> float:
+        return (inside[kind] - meter.by_kind[kind] - resumed[kind] * cost["resume_in"]
+                - meter.calls_by_kind[kind] * cost["part_out"])
+
+    calls = meter.calls[TRANSIT]
+    kernel = (in_run[0] - sum(inside.values()) - meter.by_kind["kernel"] - n * cost["resume_out"]
+              - meter.calls_by_kind["kernel"] * cost["part_out"])
     return {"agents": agents, "passes": passes,
-            "total_us": us(total - n * (cost["resume_in"] + cost["resume_out"])),
-            "kernel_us": us(kernel), "abcm_us": us(inside["abcm"] - resumed["abcm"] * cost["resume_in"]),
-            "agents_us": us(inside["agents"] - resumed["agents"] * cost["resume_in"]),
-            "world_us": us(inside["world"] - resumed["world"] * cost["resume_in"]),
+            "total_us": us(total - n * (cost["resume_in"] + cost["resume_out"])
+                           - calls * (cost["part_in"] + cost["part_out"])),
+            "kernel_us": us(kernel), "abcm_us": us(net("abcm")),
+            "transit_us": us(meter.seconds[TRANSIT] - calls * cost["part_in"]),
+            "agents_us": us(net("agents")), "world_us": us(net("world")),
             "build_us": us(total - in_run[0]),
             "resumptions": {k: v / passes for k, v in sorted(resumed.items())}}
 
@@ -222,11 +253,69 @@ def ring_markdown(r: dict) -> str:
         f"{sum(r['resumptions'].values()):.1f} process resumptions ({res}):", "",
         "| part | µs / message |", "|---|---:|",
         f"| kernel scheduler | {r['kernel_us']:.0f} |",
-        f"| ABCM mail boxes + couriers | {r['abcm_us']:.0f} |",
+        f"| ABCM mail box processes | {r['abcm_us']:.0f} |",
+        f"| {TRANSIT} | {r['transit_us']:.0f} |",
         f"| agents (interpreters: control modules, actions) | {r['agents_us']:.0f} |",
-        f"| unplaced processes (the doorbells that wake sleeping agents) | {r['world_us']:.0f} |",
+        f"| unplaced processes (doorbell pokes: only when a timer wake races a message) | {r['world_us']:.0f} |",
         f"| building the ring | {r['build_us']:.0f} |",
         f"| **total** | **{r['total_us']:.0f}** |"])
+
+
+def counting_model(n: int, repeat: int) -> dict:
+    """Where the time of one agent tick of `interpreter.counting` goes: the build per agent, the
+    run per agent tick, and the kernel alone on the same timeline (n bare processes on one
+    transputer, each yielding the same charge-and-wait command per tick as a control module, with
+    the CPU charge its ticks had); the interpreter is the rest of the run."""
+    import bench_interpreter
+    from aop.lang import parse_source
+    from aop.runtime import Kernel as RuntimeKernel
+    from aop.runtime.channels import ComputeThenWait, after
+    from aop.runtime.system import AgentSpec, System
+    bench_interpreter.run_counting(n)                       # warm up (parse cache, imports)
+    ticks = 6                                                # t = 0 … 5 s
+    build = run = kernel = float("inf")
+    for _ in range(repeat):
+        start = clock()
+        agent = parse_source(bench_interpreter.COUNTING_AOP, "counting.aop").agents[0]
+        k = RuntimeKernel()
+        k.add_processor("t0")
+        system = System(k, [AgentSpec(agent, bench_interpreter.counting_actions, processor="t0",
+                                      name=f"counter{i}") for i in range(n)])
+        built = clock()
+        system.run(until=5.5)
+        done = clock()
+        build, run = min(build, built - start), min(run, done - built)
+        busy = k.processors["t0"].busy_s
+        instructions = (busy - k.processors["t0"].switches * k.processors["t0"].cost.switch_s) \
+            * k.processors["t0"].cost.instructions_per_s / (n * ticks)
+
+        def bare():
+            yield after(0.0)
+            for i in range(ticks):
+                yield ComputeThenWait(0.0, instructions, 0.0, float(i + 1))
+
+        start = clock()
+        k = RuntimeKernel()
+        k.add_processor("t0")
+        for _ in range(n):
+            k.spawn(bare(), processor="t0", daemon=True)
+        k.run(until=5.5)
+        kernel = min(kernel, clock() - start)
+    per_tick = 1e6 / (n * ticks)
+    return {"agents": n, "build_us_per_agent": 1e6 * build / n, "run_us_per_tick": run * per_tick,
+            "kernel_us_per_tick": kernel * per_tick, "interpreter_us_per_tick": (run - kernel) * per_tick}
+
+
+def counting_markdown(r: dict) -> str:
+    return "\n".join([
+        f"Counting agents ({r['agents']} on one transputer, 6 ticks each), CPU time, best of the repeats:", "",
+        "| part | µs |", "|---|---:|",
+        f"| build, per agent (parse once, specs, mind, mail box port, spawn) | {r['build_us_per_agent']:.1f} |",
+        f"| run, per agent tick | {r['run_us_per_tick']:.1f} |",
+        f"| of which the kernel alone (timer, CPU grant after the switch, end of the charged burst) "
+        f"| {r['kernel_us_per_tick']:.1f} |",
+        f"| of which the interpreter (the cycle's four stages and the action) | "
+        f"{r['interpreter_us_per_tick']:.1f} |"])
 
 
 def instrumented_run(duration: float) -> dict:
@@ -247,6 +336,7 @@ def instrumented_run(duration: float) -> dict:
     meter.wrap(grid_mod.OccupancyGrid, "window_search", "grid window search")
     meter.wrap(grid_mod.OccupancyGrid, "scroll_to", "grid scroll")
     meter.wrap(runner_mod.AgentTrace, "record", "trace (convert, encode, hash)")
+    wrap_transit(meter)
 
     original_ping = World.ping
 
@@ -296,7 +386,7 @@ def instrumented_run(duration: float) -> dict:
         grid_mod.OccupancyGrid._apply = original_apply
         restore_kernel()
     # the rest of the run, by where it was spent: the kernel's own loop (heap, CPUs, channels), the
-    # mail boxes and couriers, the agents' processes (interpreters, actions), the world's processes,
+    # mail box processes, the agents' processes (interpreters, actions), the world's processes,
     # the build before the run; each without the timed parts that ran inside it
     # and without what the wrappers themselves cost (calibrated on empty calls)
     cost = wrapper_overheads()
@@ -307,14 +397,12 @@ def instrumented_run(duration: float) -> dict:
 
     split = {"kernel scheduler": in_run[0] - sum(inside.values()) - meter.by_kind["kernel"]
              - resumptions[0] * cost["resume_out"] - meter.calls_by_kind["kernel"] * cost["part_out"],
-             "ABCM mail boxes + couriers": net("abcm"),
+             "ABCM mail box processes": net("abcm"),
              "agents (interpreters, actions)": net("agents"),
              "world processes (rest)": net("world")}
     events = result.trace.events
     kinds = Counter(e["kind"] for e in events)
     seconds = dict(meter.seconds)
-    # _step includes _navigate: keep the parts exclusive
-    seconds["plant (vehicle, autopilot, sensors)"] -= seconds.get("navigation", 0.0)
     for part, calls in meter.calls.items():
         seconds[part] -= calls * cost["part_in"]
     return {"total": total, "seconds": seconds, "calls": dict(meter.calls), "events": events,
@@ -442,7 +530,8 @@ def model(duration: float, repeat: int) -> dict:
         ("trace (convert, encode, hash)", measured["trace (convert, encode, hash)"],
          floor_trace(run["events"], repeat)),
         ("kernel scheduler", run["split"]["kernel scheduler"], kernel_floor),
-        ("ABCM mail boxes + couriers", run["split"]["ABCM mail boxes + couriers"], None),
+        (TRANSIT, measured[TRANSIT], None),
+        ("ABCM mail box processes", run["split"]["ABCM mail box processes"], None),
         ("agents (interpreters, actions)", run["split"]["agents (interpreters, actions)"], None),
         ("world processes (rest)", run["split"]["world processes (rest)"], None),
         ("outside the kernel: build, deadlock checks, summary", rest - sum(run["split"].values()), None),
@@ -513,11 +602,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     m = model(args.duration, args.repeat)
     ring = ring_model(500, 4000)
+    counting = counting_model(1000, max(args.repeat, 3))
     if args.write:
         write_block(args.write, "cost_model", markdown(m))
         write_block(args.write, "ring_model", ring_markdown(ring))
-    print(markdown(m) + "\n\n" + ring_markdown(ring) if args.markdown or args.write
-          else json.dumps({"closed_loop": m, "token_ring": ring}, indent=2))
+        write_block(args.write, "counting_model", counting_markdown(counting))
+    print(markdown(m) + "\n\n" + ring_markdown(ring) + "\n\n" + counting_markdown(counting)
+          if args.markdown or args.write
+          else json.dumps({"closed_loop": m, "token_ring": ring, "counting": counting}, indent=2))
     return 0
 
 

@@ -110,7 +110,7 @@ def test_the_kernel_halts_at_the_instant_the_cycle_closes_and_the_event_is_trace
     assert [(w[0], w[1], w[2]) for w in report.waits] == [("b", "a", "b:1"), ("a", "b", "a:1")]
     assert report.waits[1][3] == pytest.approx(51.0, abs=1e-3)        # a's wait times out at 51 s
     assert [(blocked.name, blocked.processor, blocked.operation) for blocked in report.blocked] == [
-        ("b.control", "t1", "now-wait"), ("a.control", "t0", "now-wait")]
+        ("b", "t1", "now-wait"), ("a", "t0", "now-wait")]       # the agents (their ports)
     events = [e for e in trace.events if e["kind"] == "mutual_wait"]
     assert len(events) == 1 and events[0]["agents"] == ["b", "a"] and events[0]["msgs"] == ["b:1", "a:1"]
     # run again: the waits go on to their timeouts, as the program asked

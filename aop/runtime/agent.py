@@ -134,12 +134,15 @@ class RuntimeAgent:
         waited = False                     # the last command already waited until tick k's time
         idle_version = -1                  # mind version at the end of the last tick that did nothing
         trace_kinds = getattr(kernel.trace, "kinds", None)   # a trace that leaves "tick" out: no event
+        # the tick's charge-and-wait command, refilled each tick: the kernel reads it when it is
+        # yielded (and, while the burst runs, its wait time), never after this process resumes
+        charge = ComputeThenWait(0.0, 0.0, 0.0, 0.0)
         while True:
             if not waited:
                 yield after(start + k * period)
             self._ticks += 1
             mind.tick = k
-            trace = kernel.trace
+            trace = kernel._trace         # the property's value, without the call
             if trace is not None and (trace_kinds is None or "tick" in trace_kinds):
                 trace.emit("tick", agent=self.name, tick=k)
             messages = None
@@ -202,9 +205,10 @@ class RuntimeAgent:
                     yield compute(instructions=spent)
                 ended = kernel.now
             elif spent:
-                # charge the tick and wait for the next one in one command (compute_then_after;
-                # spent > 0 here, so built directly)
-                ended = yield ComputeThenWait(0.0, spent, 0.0, next_t)
+                # charge the tick and wait for the next one in one command (compute_then_after)
+                charge.instructions = spent
+                charge.time = next_t
+                ended = yield charge
             else:
                 ended = kernel.now
             waited = ended < next_t and spent > 0 and kernel.now >= next_t
@@ -342,7 +346,10 @@ class RuntimeAgent:
             self.interp.express += 1
         if self._sleeping:
             self._sleeping = False
-            self.kernel.spawn(_poke(self._doorbell), f"{self.name}.doorbell")
+            # ring the doorbell at once (no process); a control module already woken by its timer
+            # and not yet resumed gets the poke process, so the doorbell still wins its rescan
+            if not self.kernel.post(self._doorbell, None):
+                self.kernel.spawn(_poke(self._doorbell), f"{self.name}.doorbell")
 
     def _miss(self, k: int, where: str) -> None:
         if k > self._last_missed:
@@ -361,8 +368,9 @@ class RuntimeAgent:
         self._port_held = False
         if self._actions_want_port:
             self._actions_want_port = False
-            # the actions process is blocked on _port_waiter; hand it over at once
-            self.kernel.spawn(_poke(self._port_waiter), f"{self.name}.port.handover")
+            # the actions process is blocked on _port_waiter; hand it over at once (no process)
+            if not self.kernel.post(self._port_waiter, None):
+                self.kernel.spawn(_poke(self._port_waiter), f"{self.name}.port.handover")
 
     def _acquire_port(self) -> Generator:
         while self._port_held:
@@ -467,7 +475,7 @@ class RuntimeAgent:
         """call_primitive for a plain function binding (same charge and trace, no generator)."""
         interp = self.interp
         interp.instructions += interp.costs.primitive if binding.instructions is None else binding.instructions
-        trace = self.kernel.trace
+        trace = self.kernel._trace
         if trace is not None:
             trace.emit("action", agent=self.name, action=name, args=list(args))
         return binding.fn(self.ctx, *args)

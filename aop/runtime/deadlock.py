@@ -252,29 +252,30 @@ class NowWaits:
 
     def __init__(self, kernel: Kernel):
         self.kernel = kernel
-        # agent -> (receiver, msg id, deadline, the waiting process)
-        self._waits: dict[str, tuple[str, str, float, Process | None]] = {}
+        # agent -> (receiver, msg id, deadline, the waiting agent's mail-box port)
+        self._waits: dict[str, tuple[str, str, float, Any]] = {}
         self._answered: set[str] = set()                       # awaited ids whose reply was sent
         self.found: MutualWait | None = None                   # the first mutual wait seen
 
-    def begin(self, agent: str, receiver: str, msg_id: str) -> None:
+    def begin(self, agent: str, receiver: str, msg_id: str, port: Any = None) -> None:
         """`agent` is about to send `msg_id` to `receiver` and wait for the reply (registered before
-        the message leaves, so that an answer sent at once is seen by `answered`)."""
-        self._waits[agent] = (receiver, msg_id, float("inf"), self.kernel.current)
+        the message leaves, so that an answer sent at once is seen by `answered`). `port`: the
+        agent's AgentPort, whose `dead` flag says its processor was killed."""
+        self._waits[agent] = (receiver, msg_id, float("inf"), port)
 
     def check(self, agent: str, deadline: float) -> MutualWait | None:
         """`agent` now waits until `deadline`; the report if its wait closes a cycle of waiting
         agents (traced, and kept as `found` if it is the first), else None."""
         waits = self._waits
-        receiver, msg_id, _, process = waits[agent]
-        waits[agent] = (receiver, msg_id, deadline, process)
+        receiver, msg_id, _, port = waits[agent]
+        waits[agent] = (receiver, msg_id, deadline, port)
         chain = [agent]
         at = agent
         while True:
-            receiver, msg_id, _, process = waits[at]
+            receiver, msg_id, _, port = waits[at]
             if msg_id in self._answered:      # its answer is on its way: this wait will end
                 return None
-            if process is not None and process.state != "live":
+            if port is not None and port.dead:
                 return None                   # a killed agent: not a wait of the living
             if receiver == agent:
                 break
@@ -305,10 +306,9 @@ class NowWaits:
                 self._answered.add(msg_id)
                 return
 
-    def _report(self, steps: tuple, processes: list[Process | None]) -> MutualWait:
-        blocked = tuple(BlockedProcess(p.name if p else a, p.processor if p else None,
-                                       p.priority if p else LOW, "now-wait", (r,), False)
-                        for (a, r, _, _), p in zip(steps, processes))
+    def _report(self, steps: tuple, ports: list[Any]) -> MutualWait:
+        blocked = tuple(BlockedProcess(a, p.processor if p else None, LOW, "now-wait", (r,), False)
+                        for (a, r, _, _), p in zip(steps, ports))
         cycle = tuple((a, "now", m) for a, _, m, _ in steps)
         return MutualWait(self.kernel.now, blocked, cycle, steps)
 

@@ -255,7 +255,6 @@ class Kernel:
         self._halt: _HaltRequest | None = None
         self._trace = trace
         self._ktrace = _kernel_trace(trace)   # the trace if it keeps any kernel kind, else None
-        self.current: Process | None = None
         self.started = False
         if trace is not None:
             trace.clock = lambda: self.now
@@ -306,7 +305,7 @@ class Kernel:
         """Start a generator as a process (it first runs at the current time, after its CPU switch).
 
         `processor` names a processor or a placed agent (None: unplaced). `daemon=True` marks a server
-        process (mailbox, courier) whose waiting forever is not a deadlock. `channels` lists the
+        process (a mail box) whose waiting forever is not a deadlock. `channels` lists the
         channel ends it owns (poison spreads to them, deadlock reports follow them); None finds them
         among the generator's arguments.
         """
@@ -350,6 +349,31 @@ class Kernel:
             ch._writer = None
             ch._value = None
             self._wake(w, _Control("throw", ChannelPoisoned(ch.name)))
+
+    def call_at(self, t: float, fn: Any, value: Any) -> None:
+        """Call `fn(value)` from the loop at virtual time `t` (>= now), in the order scheduled: how
+        the message layer moves a message in transit without a process."""
+        heapq.heappush(self._heap, (t, next(self._seq), _CALL, fn, value, 0))
+
+    def post(self, ch: Channel, value: Any) -> bool:
+        """Hand `value` to the process waiting to read `ch` (a plain read, or an ALT with an input
+        guard on `ch`), from outside any process: it is woken as if a writer had just arrived and
+        nobody waits for the write to complete. False (nothing done) if no reader is waiting there."""
+        r = ch._reader
+        if r is None:
+            return False
+        if r.alt is None:
+            ch._reader = None
+            self._wake(r, value)
+            return True
+        if r.alt_woken:
+            return False
+        guards = r.alt.guards
+        i = next(j for j, g in enumerate(guards) if g.__class__ is Input and g.channel is ch)
+        self._alt_withdraw(r)
+        r.alt_woken = True
+        self._wake(r, _Control("fire", (i, value)))
+        return True
 
     # ----- faults -----------------------------------------------------------------------------------
 
@@ -438,7 +462,11 @@ class Kernel:
         # lazily: the hot path's next push replaces it (one sift instead of a pop and a push), which
         # a periodic process does at once; every other path pops it first. Pushes meanwhile have
         # larger keys (time >= now, a later seq), so it stays at heap[0] until then.
+        # the loop's constants and command classes as locals (a local load is the cheapest)
+        LTIMER, LGRANT, LWAKE, LControl, LHIGH, LNEG_INF = _TIMER, _GRANT, _WAKE, _Control, HIGH, _NEG_INF
+        LDelay, LWait, LRead, LWrite, LCompute, LComputeThenWait = Delay, Wait, Read, Write, Compute, ComputeThenWait
         fired = False
+        limit = float("inf") if until is None else until
         untraced = trace is None     # a traced timer firing is recorded: only _fire_instant does that
         while True:
             if ready:
@@ -452,37 +480,53 @@ class Kernel:
                 if fired:
                     heappop(heap)
                     fired = False
-                if not heap:
+                try:
+                    t, _, kind, proc, value, token = heap[0]
+                except IndexError:               # no event left
                     break
-                top = heap[0]
-                t = top[0]
-                if until is not None and t > until:
+                if t > limit:
                     self.now = float(until)
                     return RunResult(StopReason.UNTIL, self.now)
                 self.now = t
-                kind = top[2]
-                if (top[3].cpu is None and untraced if kind == _TIMER else kind == _GRANT or kind == _WAKE) and (
+                if (kind == LTIMER and untraced and proc.cpu is None or kind == LGRANT or kind == LWAKE) and (
                         (n := len(heap)) == 1 or (heap[1][0] != t and (n == 2 or heap[2][0] != t))):
                     # the only event of this instant resumes one process: resume it at once (the
                     # ready queue is empty) and leave its entry to be replaced by the next push
-                    proc = top[3]
-                    if kind == _GRANT and top[5] != proc.token:
+                    if kind == LGRANT and token != proc.token:
                         heappop(heap)            # the grant of a preempted burst: nothing to resume
                         continue
-                    value = top[4]
                     fired = True
                 else:
                     self._fire_instant(t, heap, append, trace, wake, cpu_wake)
                     continue
-            self.current = proc
             try:
-                if value.__class__ is _Control:
-                    cmd = self._resume_control(proc, value)
-                else:
+                if value is None or value.__class__ is not LControl:
                     cmd = proc.send(value)
+                else:
+                    cmd = self._resume_control(proc, value)
                 while cmd is not None:
                     cls = cmd.__class__
-                    if cls is Read:
+                    if cls is LDelay or cls is LWait:
+                        now = self.now
+                        t = now + cmd.seconds if cls is LDelay else cmd.time
+                        if t <= now:
+                            cmd = proc.send(None)
+                            continue
+                        if fired:
+                            heapreplace(heap, (t, next(seq), LTIMER, proc, None, 0))
+                            fired = False
+                        else:
+                            heappush(heap, (t, next(seq), LTIMER, proc, None, 0))
+                        proc.waiting = cmd
+                        cpu = proc.cpu
+                        if cpu is not None:
+                            if cpu.queues[0] or cpu.queues[1]:
+                                cpu_release(cpu)
+                            else:
+                                cpu.running = None
+                                cpu.compute_end = LNEG_INF
+                        break
+                    elif cls is LRead:
                         ch = cmd.channel
                         w = ch._writer
                         if w is not None:
@@ -508,7 +552,7 @@ class Kernel:
                         if proc.cpu is not None:
                             cpu_release(proc.cpu)
                         break
-                    elif cls is Write:
+                    elif cls is LWrite:
                         ch = cmd.channel
                         r = ch._reader
                         if r is not None and r.alt is None:
@@ -528,39 +572,19 @@ class Kernel:
                         if proc.cpu is not None:
                             cpu_release(proc.cpu)
                         break
-                    elif cls is Wait or cls is Delay:
-                        now = self.now
-                        t = cmd.time if cls is Wait else now + cmd.seconds
-                        if t <= now:
-                            cmd = proc.send(None)
-                            continue
-                        if fired:
-                            heapreplace(heap, (t, next(seq), _TIMER, proc, None, 0))
-                            fired = False
-                        else:
-                            heappush(heap, (t, next(seq), _TIMER, proc, None, 0))
-                        proc.waiting = cmd
-                        cpu = proc.cpu
-                        if cpu is not None:
-                            if cpu.queues[0] or cpu.queues[1]:
-                                cpu_release(cpu)
-                            else:
-                                cpu.running = None
-                                cpu.compute_end = _NEG_INF
-                        break
-                    elif (cls is Compute or cls is ComputeThenWait) and proc.cpu is not None and (
-                            proc.priority == HIGH or not proc.cpu.queues[HIGH]):
+                    elif (cls is LCompute or cls is LComputeThenWait) and proc.cpu is not None and (
+                            proc.priority == LHIGH or not proc.cpu.queues[LHIGH]):
                         cpu = proc.cpu
                         cost = cpu.cost
                         d = cmd.seconds + cmd.instructions / cost.instructions_per_s + cmd.flops / cost.flops_per_s
                         if d <= 0:
-                            cmd = proc.send(None) if cls is Compute else self._then_wait(proc, cmd)
+                            cmd = proc.send(None) if cls is LCompute else self._then_wait(proc, cmd)
                             continue
                         proc.waiting = cmd
                         end = self.now + d
                         cpu.busy_s += d
                         cpu.compute_end = end
-                        entry = ((end, next(seq), _GRANT, proc, None, proc.token) if cls is Compute else
+                        entry = ((end, next(seq), LGRANT, proc, None, proc.token) if cls is LCompute else
                                  (end, next(seq), _THEN_WAIT, proc, (cmd.time, end), proc.token))
                         if fired:
                             heapreplace(heap, entry)
@@ -737,6 +761,8 @@ class Kernel:
     def _resume_control(self, proc: Process, ctl: _Control) -> Any:
         if ctl.kind == "throw":
             return proc.throw(ctl.payload)
+        if ctl.kind == "fire":           # post() chose this ALT's guard: (index, value)
+            return proc.send(ctl.payload)
         if ctl.kind == "rescan":
             cmd = proc.alt
             self._alt_withdraw(proc)

@@ -5,8 +5,8 @@ ready at one instant, each placed one holds its transputer's CPU, so there is at
 transputer; a step (the process resumed until it blocks) runs in zero virtual time and, because
 every CPU grant costs a process switch (`switch_s` > 0), no other process of that transputer runs
 in the same instant. A step of a process of agent X can therefore touch only the state of X's
-transputer and, through a rendezvous on a routed channel (a courier's write books X's own link; a
-mail box's read acknowledges, waking the writer), the transputers of X's peers on the message bus:
+transputer and, through its mail box, the transputers of X's peers on the message bus (taken
+conservatively: a send books X's own outgoing link and lands later, by a kernel event):
 
     F(X) = {transputer(X)} | {transputer(Y) for Y in bus.peers(X)}
 
@@ -25,11 +25,11 @@ ALL = None     # a footprint that may touch anything
 
 LOCAL_ROLES = frozenset({"control", "actions", "doorbell", "port.handover", "courier"})
 """Processes of an agent whose steps touch only its own transputer: the control module and the
-actions process talk to their mail box and couriers over memory channels; a courier's write on a
-routed wire books its own transputer's link and completes at a later instant (a link transfer
-takes time), when the receiving mail box takes it; the doorbell and port hand-over pokes are
-rendezvous with the control module. The mail box reads the routed wires from the peers, and
-taking a message wakes the peer's courier there: its footprint is the agent's whole F(X)."""
+actions process talk to their mail box over memory channels, and a send books the first link of
+its route, which leaves their own transputer, the message landing at a later instant (a link
+transfer takes time) by a kernel event; the doorbell and port hand-over are rung by the kernel
+for the control module. ("courier" names the processes of the old message path, which carried
+a message over the route; none are made now.) The mail box keeps the agent's whole F(X)."""
 
 
 class Footprints:
@@ -39,10 +39,12 @@ class Footprints:
         kernel = system.kernel
         self.sound = bool(kernel.processors) and all(cpu.cost.switch_s > 0 for cpu in kernel.processors.values())
         bus = system.bus
-        # Without courier processes (a send put straight into the receiver's mail box) a control
-        # module's or actions process's step reaches the peers' transputers: no role is local then.
-        self.local_roles = LOCAL_ROLES if any(p.name.endswith(".courier") for p in kernel.live_processes) \
-            else frozenset()
+        # A send (aop.runtime.abcm) books the first link of its route, which leaves the sender's
+        # own transputer, and the message lands at a later instant (a link transfer takes time)
+        # by a kernel event, not by a process step; a send to an agent of the same transputer lands
+        # at once there. So the control module's and actions process's steps stay on their own
+        # transputer, with couriers (the old message path) or without them.
+        self.local_roles = LOCAL_ROLES
         self.by_agent: dict[str, frozenset | None] = {}
         self.home: dict[str, frozenset] = {}
         places = {name: agent.processor for name, agent in system.agents.items()}
