@@ -44,10 +44,15 @@ SIM = ["sim-smooth-pursuit", "sim-smooth-cooperative", "sim-steep-tf1", "sim-ste
 LAWS = ["sim-steep-tf1", "sim-steep-pursuit", "sim-steep-cooperative"]
 TANK = [f"tank-test{i}" for i in range(1, 9)]
 SEEDS = tuple(range(20))
-CORPUS_SEED = 1          # the bundled scenarios' own seed: a corpus run differs from it by the terrain only
-VEHICLE_PROFILES = "corpus:vehicle/*-[12]"   # every vehicle kind at 500 m (seed 1) and 1000 m (seed 2)
-TANK_PROFILES = "corpus:tank"                # every tank course, 30-60 m
+# The page's corpus subset: every kind of the corpus manifest once, its first (shortest) profile —
+# the 500 m vehicle courses and the 30 m tank courses — at seeds 0-9, whole courses. Seeds 0-19 on
+# these profiles would double the corpus's cost (the regeneration must stay near 20 minutes on two
+# cores); every profile at seeds 0-19 is the `--full` plan (FULL_GROUPS).
+CORPUS_SEEDS = tuple(range(10))
+VEHICLE_PROFILES = "corpus:vehicle/*-1"
+TANK_PROFILES = "corpus:tank/*-1"
 Z0_SIM, Z0_TANK = 10.0, 3.0                  # the bundled scenarios' guidance.z0_m
+STEEP_WALL_DEG = 60.0                        # a bed segment steeper than this is a wall (wall contact)
 
 
 @dataclass(frozen=True)
@@ -65,21 +70,38 @@ class Group:
 GROUPS = [
     Group("sim", "bundled terrains, seeds 0-19", SIM, SEEDS),
     Group("tank", "bundled tank, seeds 0-19", TANK, SEEDS),
-    Group("corpus-vehicle", "corpus, vehicle profiles of 500 and 1000 m, whole courses, seed 1",
-          LAWS, (CORPUS_SEED,), VEHICLE_PROFILES, "course"),
-    Group("corpus-tank", "corpus, the 12 tank courses, whole courses, seed 1", TANK, (CORPUS_SEED,),
+    Group("corpus-vehicle", "corpus, one 500 m profile of each vehicle kind, whole courses, seeds 0-9",
+          LAWS, CORPUS_SEEDS, VEHICLE_PROFILES, "course"),
+    Group("corpus-tank", "corpus, one 30 m course of each tank kind, whole courses, seeds 0-9", TANK, CORPUS_SEEDS,
           TANK_PROFILES, "course"),
 ]
+# `--full`: every profile of the corpus at every seed (the page's plan is its declared subset).
+FULL_GROUPS = GROUPS[:2] + [
+    replace(GROUPS[2], title="corpus, every vehicle profile, whole courses, seeds 0-19", seeds=SEEDS,
+            terrains="corpus:vehicle"),
+    replace(GROUPS[3], title="corpus, every tank course, whole courses, seeds 0-19", seeds=SEEDS,
+            terrains="corpus:tank"),
+]
+# The default test run's fixed subset (tests/test_experiments.py): seeds 0-1 of the bundled plans and
+# of one profile of each scale (a steep vehicle bed, a tank course with walls); rows of the page's plan.
+FAST_SEEDS = (0, 1)
+FAST_GROUPS = [replace(GROUPS[0], seeds=FAST_SEEDS), replace(GROUPS[1], seeds=FAST_SEEDS),
+               replace(GROUPS[2], seeds=FAST_SEEDS, terrains="corpus:vehicle/steep-1"),
+               replace(GROUPS[3], seeds=FAST_SEEDS, terrains="corpus:tank/tank_walls-1")]
+FULL_DATA = ROOT / "docs" / "data" / "experiments-full.csv"
+FULL_TIMING = ROOT / "docs" / "data" / "experiments-full-timing.json"
 GROUP = {g.name: g for g in GROUPS}
 
 # The CSV's columns: the run's identity, then the summary keys the claims read, then the path measures.
 ID_COLUMNS = ["group", "scenario", "seed", "terrain", "status", "error"]
 SUMMARY_COLUMNS = ["sim_time_s", "distance_m", "collided", "collision_time_s", "min_clearance_m",
-                   "mean_altitude_m", "altitude_p05_m", "altitude_rms_error_m", "pitch_reversals",
+                   "mean_altitude_m", "altitude_p05_m", "altitude_p50_m", "altitude_p95_m",
+                   "altitude_rms_error_m", "pitch_reversals", "hull_radius_m",
                    "max_pitch_deg", "surfaced", "surface_time_s", "course_fraction",
                    "state_time_s.q0", "state_time_s.q1", "state_time_s.q2", "state_time_s.q3",
                    "trace_sha256"]
-PATH_COLUMNS = ["shallowest_m", "deepest_m", "plate_clearance_m", "valley_depth_m", "valley_threshold_m"]
+PATH_COLUMNS = ["shallowest_m", "deepest_m", "plate_clearance_m", "valley_depth_m", "valley_threshold_m",
+                "deep_surface_time_s", "wall_clearance_m"]
 COLUMNS = ID_COLUMNS + SUMMARY_COLUMNS + PATH_COLUMNS
 _BOOL = {"collided", "surfaced"}
 _INT = {"seed", "pitch_reversals"}
@@ -135,6 +157,48 @@ def valley_entry_depth(terrain, x, z, z0: float) -> tuple[float, float] | None:
     return float(z[dip].max()), floor - z0
 
 
+def deep_surface_time(terrain, t, x, z, z0: float) -> float | None:
+    """Seconds spent at the sea surface over bed deeper than 2·z0 (issue 17: where the bed is that
+    deep a vehicle holding z0 has no reason to be at the surface), or None without a sea surface
+    (the tank). The intervals [t_i, t_i+1] that start at a sample at the surface (z ≤ the surface's
+    depth, exactly as `surface_time_s`, docs/metrics.md) with the bed under x_i deeper than 2·z0."""
+    import numpy as np
+
+    surface = terrain.surface
+    if surface is None or len(t) < 2:
+        return None if surface is None else 0.0
+    counted = (z[:-1] <= surface) & (np.asarray(terrain.bed_depth(x[:-1])) > 2.0 * z0)
+    return float(np.sum(np.diff(t)[counted]))
+
+
+def wall_segments(terrain):
+    """The tank's walls as segments (S, 2, 2): the bed's segments steeper than STEEP_WALL_DEG (the
+    sides of walls and plates in a profile) and every obstacle polygon's edges. The solid ceiling
+    (the tank's far side) is a wall too, handled by `wall_clearance` on its own."""
+    import numpy as np
+
+    bed = np.stack((np.column_stack((terrain.profile_x[:-1], terrain.profile_depth[:-1])),
+                    np.column_stack((terrain.profile_x[1:], terrain.profile_depth[1:]))), axis=1)
+    parts = [bed[terrain.slopes_deg() > STEEP_WALL_DEG]]
+    for polygon in terrain.obstacles:
+        parts.append(np.stack((polygon, np.roll(polygon, -1, axis=0)), axis=1))
+    return np.concatenate(parts) if parts else np.zeros((0, 2, 2))
+
+
+def wall_clearance(terrain, x, z) -> float | None:
+    """The smallest Euclidean distance (m) from the true path to a wall of the tank (`wall_segments`
+    and the solid ceiling), or None for a terrain without a solid ceiling (not a tank). A run makes
+    **wall contact** when this is at most the plant's hull radius: it touched a wall, not the bed."""
+    import numpy as np
+
+    from aop.plants.geometry import point_segment_distance
+
+    if not terrain.ceiling_solid or len(x) == 0:
+        return None
+    d = point_segment_distance(np.column_stack((x, z)), wall_segments(terrain))
+    return float(min(d.min(), np.min(np.abs(z - terrain.ceiling))))
+
+
 def measure(job: tuple[str, Any]) -> dict[str, Any]:
     """Run one spec; its CSV row (the sweep row's columns of COLUMNS plus the path measures)."""
     return _timed(job)[0]
@@ -160,10 +224,13 @@ def _timed(job: tuple[str, Any]) -> tuple[dict[str, Any], float]:
         row = ok_row(spec, result.summary)
         terrain, traj = result.built.world.terrain, result.trajectory
         x, z = traj["x"], traj["z"]
-        valley = valley_entry_depth(terrain, x, z, scenario.guidance.z0_m)
+        z0 = scenario.guidance.z0_m
+        valley = valley_entry_depth(terrain, x, z, z0)
         extra = {"shallowest_m": float(z.min()), "deepest_m": float(z.max()), "plate_clearance_m": closest_to_plate(terrain, x, z),
                  "valley_depth_m": None if valley is None else valley[0],
-                 "valley_threshold_m": None if valley is None else valley[1]}
+                 "valley_threshold_m": None if valley is None else valley[1],
+                 "deep_surface_time_s": deep_surface_time(terrain, traj["t"], x, z, z0),
+                 "wall_clearance_m": wall_clearance(terrain, x, z)}
     row = {**row, "group": group, **extra}
     return {key: row.get(key) for key in COLUMNS}, time.process_time() - cpu
 
@@ -289,9 +356,12 @@ class Claim:
     `check` returns the outcomes of one unit; the claim's rate in a group is the fraction of true
     outcomes among the applicable ones. `expect` says what the tests hold it to: "holds" (every
     outcome true; the default), "bar" (at least `bars[group]` true outcomes over the full plan and
-    `fast_bars[group]` over the default test run's subset, seeds 0-1: today's measurements, which
-    must not get worse) or "xfail" (not reproduced; the tests state it as holding on every outcome
-    and mark that a strict expected failure; `reason` says why).
+    `fast_bars[group]` over the default test run's subset, FAST_GROUPS: today's measurements, which
+    must not get worse), "xfail" (not reproduced; the tests state it as holding on every outcome
+    and mark that a strict expected failure; `reason` says why), or an issue's bar as a rate: "rate"
+    (at least `rate_bars[group]` of the outcomes true, met today) or "rate-xfail" (the same bar, not
+    met today: a strict expected failure that flips when the guidance reaches it). `why`, when
+    given, names the reason of each false outcome (the page counts them).
     """
 
     key: str
@@ -302,8 +372,10 @@ class Claim:
     check: Check
     expect: Mapping[str, str] = field(default_factory=dict)    # group -> holds | bar | xfail
     bars: Mapping[str, int] = field(default_factory=dict)      # group -> fewest true outcomes allowed
-    fast_bars: Mapping[str, int] = field(default_factory=dict)  # the same on seeds 0-1 (sim, tank)
+    fast_bars: Mapping[str, int] = field(default_factory=dict)  # the same on FAST_GROUPS
     reason: str = ""
+    rate_bars: Mapping[str, float] = field(default_factory=dict)  # group -> least fraction of true outcomes
+    why: Callable[..., list[str | None]] | None = None          # the reason of each false outcome
 
 
 def _sim_roles(group: str, smooth: bool) -> tuple[str, str, str]:
@@ -326,6 +398,8 @@ def smooth_like_pursuit(u: Unit, terrain: str | None, group: str = "sim") -> lis
 def _steep(compare: Callable[[Mapping, Mapping, Mapping], bool]) -> Callable[..., list[bool | None]]:
     def check(u: Unit, terrain: str | None, group: str = "sim") -> list[bool | None]:
         if not _steep_only(group, terrain):
+            return [None]
+        if not all(s in u for s in LAWS):
             return [None]
         tf1, pursuit, coop = (u[s] for s in LAWS)
         return [compare(tf1, pursuit, coop) if _ok(tf1, pursuit, coop) else None]
@@ -359,6 +433,78 @@ def _valley(test: int, enters: bool) -> Callable[..., list[bool | None]]:
 
 def _t(test: int) -> str:
     return f"tank-test{test}"
+
+
+COOPERATIVE = ["sim-smooth-cooperative", "sim-steep-cooperative"]
+PAIRS = [("sim-smooth-pursuit", "sim-smooth-cooperative"), ("sim-steep-pursuit", "sim-steep-cooperative")]
+TANK_COOPERATIVE = [4, 5, 6, 7, 8]            # the tank tests flown with the cooperative guidance
+
+
+def _each_cooperative(predicate: Callable[[Mapping[str, Any]], bool]) -> Callable[..., list[bool | None]]:
+    """One outcome per cooperative run of the unit (the bundled smooth and steep ones; on the corpus
+    sim-steep-cooperative over the profile)."""
+    def check(u: Unit, terrain: str | None, group: str = "sim") -> list[bool | None]:
+        return [predicate(u[s]) if _ok(u[s]) else None for s in COOPERATIVE if s in u]
+    return check
+
+
+def _each_pair(compare: Callable[[Mapping[str, Any], Mapping[str, Any]], bool]) -> Callable[..., list[bool | None]]:
+    """One outcome per (pursuit, cooperative) pair flown on the same terrain with the same seed."""
+    def check(u: Unit, terrain: str | None, group: str = "sim") -> list[bool | None]:
+        return [compare(u[p], u[c]) if _ok(u[p], u[c]) else None for p, c in PAIRS if p in u and c in u]
+    return check
+
+
+def _wall_contact(r: Mapping[str, Any]) -> bool:
+    return r["wall_clearance_m"] is not None and r["wall_clearance_m"] <= r["hull_radius_m"]
+
+
+def _each_tank_cooperative(u: Unit, terrain: str | None, group: str = "tank") -> list[bool | None]:
+    return [None if not _ok(u[_t(i)]) or u[_t(i)]["wall_clearance_m"] is None else not _wall_contact(u[_t(i)])
+            for i in TANK_COOPERATIVE if _t(i) in u]
+
+
+def _deeper_why(u: Unit, terrain: str | None, group: str = "sim") -> list[str | None]:
+    """Why the cooperative run was not lower than pursuit on this unit (None where it was)."""
+    if not _steep_only(group, terrain) or not all(s in u for s in LAWS) or not _ok(*(u[s] for s in LAWS)):
+        return [None]
+    p, c = u["sim-steep-pursuit"], u["sim-steep-cooperative"]
+    if c["mean_altitude_m"] < p["mean_altitude_m"]:
+        return [None]
+    if c["collided"] or c["surfaced"]:
+        return ["the cooperative run collided or reached the surface"]
+    if p["collided"]:
+        return ["pursuit collided (its low mean altitude ended in the bed)"]
+    if c["state_time_s.q3"] > 0.25 * c["sim_time_s"]:
+        return ["the cooperative run spent more than a quarter of it in q3 (collision avoidance), "
+                "climbing to z0 over the highest obstacle"]
+    return ["the cooperative run flew higher with less than a quarter of it in q3 (q0 to q2: terrain "
+            "following and the survey)"]
+
+
+def _tests56_why(u: Unit, terrain: str | None, group: str = "tank") -> list[str | None]:
+    """Why test 5 (6) did not clear more than test 2 (3): where each run came closest."""
+    if not _ok(*(u[s] for s in TANK)):
+        return [None]
+    out: list[str | None] = []
+    for c, tf in ((5, 2), (6, 3)):
+        rc, rtf = u[_t(c)], u[_t(tf)]
+        if not rc["collided"] and rc["min_clearance_m"] > rtf["min_clearance_m"]:
+            out.append(None)
+        elif rc["collided"]:
+            out.append("the cooperative run collided")
+        elif _at_wall(rc) and _at_wall(rtf):
+            out.append("both came closest at a wall (a side or the far side), where neither limit acts")
+        elif _at_wall(rc):
+            out.append("the cooperative run came closest at a wall, the pure-TF run at the bed")
+        else:
+            out.append("the cooperative run came closest at the bed (not at a wall)")
+    return out
+
+
+def _at_wall(r: Mapping[str, Any]) -> bool:
+    """The run's closest approach was to a wall (its wall clearance is its minimum clearance)."""
+    return r["wall_clearance_m"] is not None and r["wall_clearance_m"] - r["min_clearance_m"] < 0.01
 
 
 CLAIMS: list[Claim] = [
@@ -433,42 +579,85 @@ CLAIMS: list[Claim] = [
           "test 7: no collision, and the path stays at least 0.4 z0 below the far side (z = 0)",
           ["tank", "corpus-tank"],
           _tank(lambda u: [not u[_t(7)]["collided"] and u[_t(7)]["shallowest_m"] >= 0.4 * Z0_TANK])),
+    # issue 17's bars for the cooperative guidance ("Cooperative guidance that holds on terrain it has never seen")
+    Claim("coop-no-collision", "Cooperative guidance: no collision (issue 17)", "§4.3",
+          "each cooperative run: no collision", ["sim", "corpus-vehicle"],
+          _each_cooperative(lambda r: not r["collided"])),
+    Claim("coop-no-deep-surface", "… no time at the surface wherever the bed is deeper than 2·z0 (issue 17)",
+          "§4.3", "each cooperative run: 0 s at the surface over bed deeper than 2·z0 (`deep_surface_time_s`)",
+          ["sim", "corpus-vehicle"], _each_cooperative(lambda r: r["deep_surface_time_s"] == 0.0)),
+    Claim("coop-altitude-p50", "… altitude p50 within ±25 % of z0 (issue 17)", "§4.3",
+          "each cooperative run: altitude p50 within 0.75 z0 … 1.25 z0", ["sim", "corpus-vehicle"],
+          _each_cooperative(lambda r: r["altitude_p50_m"] is not None
+                            and abs(r["altitude_p50_m"] - Z0_SIM) <= 0.25 * Z0_SIM)),
+    Claim("coop-altitude-p95", "… altitude p95 below 2·z0 (issue 17)", "§4.3",
+          "each cooperative run: altitude p95 < 2 z0", ["sim", "corpus-vehicle"],
+          _each_cooperative(lambda r: r["altitude_p95_m"] is not None and r["altitude_p95_m"] < 2 * Z0_SIM)),
+    Claim("coop-clearance-vs-pursuit", "Cooperative against pursuit: larger minimum clearance (issue 17)",
+          "Fig. 8", "each (pursuit, cooperative) pair on one terrain and seed: the cooperative run's minimum "
+          "clearance is larger (smooth and steep)", ["sim", "corpus-vehicle"],
+          _each_pair(lambda p, c: c["min_clearance_m"] > p["min_clearance_m"])),
+    Claim("coop-fewer-reversals", "Cooperative against pursuit: fewer pitch reversals (issue 17)", "Fig. 8",
+          "each (pursuit, cooperative) pair: the cooperative run's pitch reversals are fewer",
+          ["sim", "corpus-vehicle"], _each_pair(lambda p, c: c["pitch_reversals"] < p["pitch_reversals"])),
+    Claim("tank-no-wall-contact", "Cooperative guidance in the tank: no wall contact (issue 17)", "§7",
+          "each of tests 4–8: the path never within the hull radius of a wall (a bed segment steeper than "
+          "60°, a plate, the far side)", ["tank", "corpus-tank"], _each_tank_cooperative),
 ]
 # How the tests hold each claim (see Claim): every (claim, group) not listed holds on every outcome.
-# The bars are the measurements of the version this table was set with (docs/experiments.md): a
-# rate may rise past its bar, never fall below it; a bar whose count on seeds 0-1 is 0 is checked
-# there as a strict expected failure instead (the claim holding on both seeds would be news).
-# (claim, group): ("bar", fewest true outcomes of the full plan, fewest on seeds 0-1) or ("xfail", why)
+# The count bars are the measurements of the version this table was set with (docs/experiments.md):
+# a count may rise past its bar, never fall below it; a bar whose count on the fast subset is 0 is
+# checked there as a strict expected failure instead (the claim holding there would be news). The
+# rate bars are issue 17's: met today ("rate") or not yet ("rate-xfail", strict).
+# (claim, group): ("bar", fewest true outcomes of the page's plan, fewest on FAST_GROUPS),
+#                 ("xfail", why), ("rate", least fraction, fewest on FAST_GROUPS or None: the fraction),
+#                 ("rate-xfail", least fraction, fewest on FAST_GROUPS or None: the fraction, strict xfail, why)
 HOLD: dict[tuple[str, str], tuple] = {
     ("smooth-like-pursuit", "corpus-vehicle"): ("bar", 1, None),
-    ("tf1-flutters", "corpus-vehicle"): ("bar", 10, None),
-    ("safe-distance", "corpus-vehicle"): ("bar", 12, None),
-    ("safe-distance-3x", "corpus-vehicle"): ("bar", 6, None),
-    ("flutter-reduced", "corpus-vehicle"): ("bar", 7, None),
+    ("tf1-flutters", "corpus-vehicle"): ("bar", 10, 0),
+    ("safe-distance", "corpus-vehicle"): ("bar", 12, 2),
+    ("safe-distance-3x", "corpus-vehicle"): ("bar", 6, 2),
+    ("flutter-reduced", "corpus-vehicle"): ("bar", 7, 2),
     ("dives-deeper", "sim"): ("xfail", "in q3 the cooperative vehicle keeps its LOS reference over the "
                               "highest obstacle until it has passed it, and flies higher than pursuit"),
     ("dives-deeper", "corpus-vehicle"): ("xfail", "as on the bundled steep bed"),
-    ("avoidance-time", "corpus-vehicle"): ("bar", 10, None),
-    # re-set after the day's merges moved the tank corpus (docs/experiments.md, "Re-set bars"):
-    # test 1 now collides on 3 courses instead of 4, so its clearance is less often the smallest,
-    # and test 5 passes through q1 on one course
-    ("test1-closest", "corpus-tank"): ("bar", 9, None),
-    ("test5-no-survey", "corpus-tank"): ("bar", 11, None),
+    ("avoidance-time", "corpus-vehicle"): ("bar", 10, 1),
+    ("test1-closest", "corpus-tank"): ("bar", 9, 2),
+    ("test5-no-survey", "corpus-tank"): ("bar", 11, 2),
     ("test3-critical", "tank"): ("bar", 19, 2),
-    ("test3-critical", "corpus-tank"): ("bar", 10, None),
-    ("tests4-6-safe", "corpus-tank"): ("bar", 20, None),
-    ("tests5-6-vs-2-3", "tank"): ("bar", 6, 0),
-    ("tests5-6-vs-2-3", "corpus-tank"): ("bar", 10, None),
+    ("test3-critical", "corpus-tank"): ("bar", 10, 1),
+    ("tests4-6-safe", "corpus-tank"): ("bar", 20, 4),
+    ("tests5-6-vs-2-3", "tank"): ("rate-xfail", 1.0, None, "§7 states it of both pairs; on the bundled "
+                                  "tank every test comes closest at the vertical wall"),
+    ("tests5-6-vs-2-3", "corpus-tank"): ("rate-xfail", 1.0, None, "§7 states it of both pairs"),
     ("tests5-6-vs-2-3-plate", "tank"): ("xfail", "at the hill's plate the cooperative tests 5-6 pass "
                                         "closer than tests 2-3"),
-    ("test7-enters-valley", "tank"): ("bar", 9, 0),
+    ("test7-enters-valley", "tank"): ("rate-xfail", 0.9, None, "issue 17's bar is 90 % of seeds 0-19: the "
+                                      "map's phantom cells over the hill top keep the survey open"),
     ("test7-clear-of-far-side", "tank"): ("bar", 19, 2),
-    ("test7-clear-of-far-side", "corpus-tank"): ("bar", 11, None),
+    ("test7-clear-of-far-side", "corpus-tank"): ("bar", 11, 2),
+    ("coop-no-collision", "sim"): ("rate", 1.0, None),
+    ("coop-no-collision", "corpus-vehicle"): ("rate", 1.0, None),
+    ("coop-no-deep-surface", "sim"): ("rate", 1.0, None),
+    ("coop-no-deep-surface", "corpus-vehicle"): ("rate", 1.0, None),
+    ("coop-altitude-p50", "sim"): ("rate", 1.0, None),
+    ("coop-altitude-p50", "corpus-vehicle"): ("rate", 1.0, None),
+    ("coop-altitude-p95", "sim"): ("rate", 1.0, None),
+    ("coop-altitude-p95", "corpus-vehicle"): ("rate", 1.0, None),
+    ("tank-no-wall-contact", "tank"): ("rate", 1.0, None),
+    ("tank-no-wall-contact", "corpus-tank"): ("rate", 1.0, None),
+    ("coop-clearance-vs-pursuit", "sim"): ("rate", 0.9, None),
+    ("coop-clearance-vs-pursuit", "corpus-vehicle"): ("rate", 0.9, None),
+    ("coop-fewer-reversals", "sim"): ("rate", 0.8, None),
+    ("coop-fewer-reversals", "corpus-vehicle"): ("rate", 0.8, None),
 }
+# Claims with no outcome on the fast subset (its one vehicle profile is not smooth): not asserted there.
+FAST_NOT_APPLICABLE = {("smooth-like-pursuit", "corpus-vehicle")}
+WHY = {"dives-deeper": _deeper_why, "tests5-6-vs-2-3": _tests56_why}
 
 
 def _held(claim: Claim) -> Claim:
-    expect, bars, fast, reasons = {}, {}, {}, []
+    expect, bars, fast, rates, reasons = {}, {}, {}, {}, []
     for (key, group), how in HOLD.items():
         if key != claim.key:
             continue
@@ -477,9 +666,16 @@ def _held(claim: Claim) -> Claim:
             bars[group] = how[1]
             if how[2] is not None:
                 fast[group] = how[2]
+        elif how[0] in ("rate", "rate-xfail"):
+            rates[group] = how[1]
+            if how[2] is not None:
+                fast[group] = how[2]
+            if how[0] == "rate-xfail":
+                reasons.append(how[3])
         else:
             reasons.append(how[1])
-    return replace(claim, expect=expect, bars=bars, fast_bars=fast, reason="; ".join(reasons))
+    return replace(claim, expect=expect, bars=bars, fast_bars=fast, rate_bars=rates,
+                   reason="; ".join(reasons), why=WHY.get(claim.key))
 
 
 CLAIMS = [_held(c) for c in CLAIMS]
@@ -514,9 +710,10 @@ def _median(values: list[float]) -> float | None:
     return values[mid] if len(values) % 2 else (values[mid - 1] + values[mid]) / 2
 
 
-def render_claims(rows: Sequence[Mapping[str, Any]], scale: str) -> str:
+def render_claims(rows: Sequence[Mapping[str, Any]], scale: str, plan: Sequence[Group] = GROUPS) -> str:
     groups = ("sim", "corpus-vehicle") if scale == "vehicle" else ("tank", "corpus-tank")
-    head = "| claim (paper) | § / figure | criterion | " + " | ".join(GROUP[g].title for g in groups) + " |"
+    titles = {g.name: g.title for g in plan}
+    head = "| claim (paper) | § / figure | criterion | " + " | ".join(titles[g] for g in groups) + " |"
     lines = [head, "|" + "---|" * (3 + len(groups))]
     for claim in CLAIMS:
         if not any(g in claim.groups for g in groups):
@@ -528,19 +725,64 @@ def render_claims(rows: Sequence[Mapping[str, Any]], scale: str) -> str:
                 continue
             k, n = rate(claim, g, rows)
             expect = claim.expect.get(g, "")
+            pct = f"{claim.rate_bars.get(g, 0.0):.0%}".replace("%", " %")
             note = {"bar": f" (bar ≥ {claim.bars.get(g, '?')}"
-                            + ("; seeds 0–1: xfail" if claim.fast_bars.get(g) == 0 else "") + ")",
-                    "xfail": " (xfail)"}.get(expect, "")
+                            + ("; fast subset: xfail" if claim.fast_bars.get(g) == 0 else "") + ")",
+                    "xfail": " (xfail)",
+                    "rate": f" (bar {pct})",
+                    "rate-xfail": f" (bar {pct}: xfail)"}.get(expect, "")
             cells.append(f"**{k}/{n}**{note}" if n else "–")
         lines.append(f"| {claim.paper} | {claim.section} | {claim.criterion} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def render_runs(rows: Sequence[Mapping[str, Any]]) -> str:
+def render_reasons(rows: Sequence[Mapping[str, Any]], plan: Sequence[Group] = GROUPS) -> str:
+    """For each claim with a `why`: per group, how many outcomes failed for each reason."""
+    lines = ["| claim | runs | true / outcomes | why it fails (outcomes) |", "|---|---|---|---|"]
+    for claim in CLAIMS:
+        if claim.why is None:
+            continue
+        for group in plan:
+            if group.name not in claim.groups:
+                continue
+            counts: dict[str, int] = {}
+            for (_, terrain), unit in units(rows, group.name):
+                for why in claim.why(unit, terrain, group.name):
+                    if why is not None:
+                        counts[why] = counts.get(why, 0) + 1
+            k, n = rate(claim, group.name, rows)
+            text = "; ".join(f"{why}: {c}" for why, c in sorted(counts.items(), key=lambda kv: -kv[1])) or "–"
+            lines.append(f"| {claim.paper} | {group.title} | {k}/{n} | {text} |")
+    return "\n".join(lines)
+
+
+def render_measures(rows: Sequence[Mapping[str, Any]], plan: Sequence[Group] = GROUPS) -> str:
+    """Per group and scenario the issue-17 path measures: surface time over deep bed, altitude
+    percentiles, wall clearance (tank)."""
+    lines = ["| runs | scenario | n | surface s over bed > 2 z0 (total; runs) | altitude p50 (median) m "
+             "| altitude p95 (median, max) m | wall cl. (median, min) m | wall contacts |",
+             "|---|---|---|---|---|---|---|---|"]
+    for group in plan:
+        for name in group.scenarios:
+            ok = [r for r in rows if r["group"] == group.name and r["scenario"] == name and r["status"] == "ok"]
+            deep = [r["deep_surface_time_s"] for r in ok if r["deep_surface_time_s"] is not None]
+            wall = [r["wall_clearance_m"] for r in ok if r["wall_clearance_m"] is not None]
+            p95 = [r["altitude_p95_m"] for r in ok if r["altitude_p95_m"] is not None]
+            lines.append(
+                f"| {group.title} | {name} | {len(ok)} | "
+                + (f"{sum(deep):.1f}; {sum(d > 0 for d in deep)}" if deep else "–") + " | "
+                f"{_fmt(_median([r['altitude_p50_m'] for r in ok]))} | "
+                f"{_fmt(_median(p95))}, {_fmt(max(p95) if p95 else None)} | "
+                f"{_fmt(_median(wall))}, {_fmt(min(wall) if wall else None)} | "
+                + (str(sum(_wall_contact(r) for r in ok)) if wall else "–") + " |")
+    return "\n".join(lines)
+
+
+def render_runs(rows: Sequence[Mapping[str, Any]], plan: Sequence[Group] = GROUPS) -> str:
     """Per group and scenario: runs, failures, collisions, surfacings, medians of the main metrics."""
     lines = ["| runs | scenario | n | failed | collided | surfaced | min cl. (median, min) m | mean alt. (median) m "
              "| pitch rev. (median) | course fraction (median) |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for group in GROUPS:
+    for group in plan:
         for name in group.scenarios:
             mine = [r for r in rows if r["group"] == group.name and r["scenario"] == name]
             ok = [r for r in mine if r["status"] == "ok"]
@@ -561,7 +803,8 @@ def render_plan(rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) ->
         mine = [r for r in rows if r["group"] == group.name]
         sim = sum(r["sim_time_s"] or 0.0 for r in mine)
         terrains = sorted({r["terrain"] for r in mine if r["terrain"]})
-        where = f"{len(terrains)} profiles (`{group.terrains}`)" if terrains else "their own terrains"
+        where = (f"{len(terrains)} profiles (`{group.terrains}`: "
+                 + ", ".join(t.split("/", 1)[1] for t in terrains) + ")") if terrains else "their own terrains"
         lines.append(f"- `{group.name}`: {', '.join(group.scenarios)} × seeds "
                      f"{_seeds(group.seeds)} × {where}: {len(mine)} runs, {sim:.0f} simulated s"
                      + (", whole courses" if group.duration == "course" else ""))
@@ -570,7 +813,32 @@ def render_plan(rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) ->
                  f"({by_group}), {timing['wall_s']:.0f} s of wall time on {timing['workers']} worker processes "
                  f"— on {timing['workers']} idle cores about {timing['cpu_s'] / timing['workers'] / 60:.1f} "
                  "minutes; more when other work shares the cores.")
+    runs, cpu = full_plan_cost(rows, timing)
+    lines.append(f"\nThe `--full` plan (every corpus profile × seeds 0–19, and the bundled groups as above): "
+                 f"{runs} runs, about {cpu:.0f} CPU-seconds — on 2 idle cores about {cpu / 2 / 3600:.1f} "
+                 "hours (estimated from this regeneration's CPU-seconds per metre of course, group by group).")
     return "\n".join(lines)
+
+
+def full_plan_cost(rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) -> tuple[int, float]:
+    """(runs, estimated CPU-seconds) of the `--full` plan: each corpus group's CPU-seconds per metre
+    of course flown in the page's plan, times the metres of the full plan; the bundled groups as measured."""
+    from aop.scenario import corpus
+
+    runs, cpu = 0, 0.0
+    for page, full in zip(GROUPS, FULL_GROUPS):
+        spent = timing["cpu_s_by_group"].get(page.name, 0.0)
+        per_plan = len(page.scenarios) * len(page.seeds)
+        if page.terrains is None:
+            runs += per_plan
+            cpu += spent
+            continue
+        flown = sum(corpus.get(r["terrain"].split(":", 1)[1]).length_m for r in rows if r["group"] == page.name)
+        metres = sum(p.length_m for p in corpus.select(full.terrains.split(":", 1)[1]))
+        full_runs = len(full.scenarios) * len(full.seeds) * len(corpus.select(full.terrains.split(":", 1)[1]))
+        runs += full_runs
+        cpu += spent / flown * metres * len(full.scenarios) * len(full.seeds) if flown else 0.0
+    return runs, cpu
 
 
 def _seeds(seeds: Sequence[int]) -> str:
@@ -594,8 +862,8 @@ def render_bundled_seed(rows: Sequence[Mapping[str, Any]], seed: int = 1) -> str
 
 def sections(rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) -> dict[str, str]:
     return {"plan": render_plan(rows, timing), "claims-vehicle": render_claims(rows, "vehicle"),
-            "claims-tank": render_claims(rows, "tank"), "runs": render_runs(rows),
-            "seed1": render_bundled_seed(rows)}
+            "claims-tank": render_claims(rows, "tank"), "reasons": render_reasons(rows),
+            "measures": render_measures(rows), "runs": render_runs(rows), "seed1": render_bundled_seed(rows)}
 
 
 def render_doc(text: str, rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) -> str:
@@ -623,8 +891,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--render", action="store_true", help="render the doc from docs/data only")
     parser.add_argument("--check", action="store_true", help="exit 1 if the doc is stale w.r.t. docs/data")
+    parser.add_argument("--full", action="store_true",
+                        help="run every corpus profile × seeds 0-19 (hours): docs/data/experiments-full.csv "
+                             "and the claims' rates on stdout; the page keeps its declared subset")
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args(argv)
+    if args.full and (args.check or args.render):
+        parser.error("--full runs the full plan; it does not combine with --check or --render")
     if args.check or args.render:
         rows, timing = read_rows(), read_timing()
         fresh = render_doc(DOC.read_text(encoding="utf-8"), rows, timing)
@@ -636,7 +909,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         _write(DOC, fresh)
         return 0
-    jobs = plans()
+    plan = FULL_GROUPS if args.full else GROUPS
+    jobs = plans(plan)
     workers = args.workers or os.cpu_count() or 1
     start = time.perf_counter()
 
@@ -648,15 +922,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(file=sys.stderr)
     timing = {"runs": len(rows), "workers": workers, "wall_s": round(wall, 1), "cpu_s": round(sum(cpu), 1),
               "cpu_s_by_group": {g.name: round(sum(c for (name, _), c in zip(jobs, cpu) if name == g.name), 1)
-                                 for g in GROUPS}}
+                                 for g in plan}}
+    failed = [r for r in rows if r["status"] != "ok"]
     DATA.parent.mkdir(parents=True, exist_ok=True)
+    if args.full:
+        _write(FULL_DATA, rows_to_csv(rows))
+        _write(FULL_TIMING, json.dumps(timing, indent=2) + "\n")
+        print("\n\n".join([render_claims(rows, "vehicle", plan), render_claims(rows, "tank", plan),
+                           render_reasons(rows, plan), render_measures(rows, plan), render_runs(rows, plan)]))
+        below = [f"{c.key} in {g}: {k}/{n}, the bar is {c.rate_bars[g]:.0%}" for c, g, k, n in rate_verdicts(rows)
+                 if c.expect[g] == "rate" and k < c.rate_bars[g] * n]
+        for line in below:
+            print(f"below its bar: {line}", file=sys.stderr)
+        print(f"{len(rows)} runs ({len(failed)} failed) in {wall:.0f} s on {workers} workers: "
+              f"{FULL_DATA.relative_to(ROOT)}", file=sys.stderr)
+        return 1 if below or failed else 0
     _write(DATA, rows_to_csv(rows))
     _write(TIMING, json.dumps(timing, indent=2) + "\n")
     _write(DOC, render_doc(DOC.read_text(encoding="utf-8"), read_rows(), timing))
-    failed = [r for r in rows if r["status"] != "ok"]
     print(f"{len(rows)} runs ({len(failed)} failed) in {wall:.0f} s on {workers} workers: "
           f"{DATA.relative_to(ROOT)}, {DOC.relative_to(ROOT)}", file=sys.stderr)
     return 0
+
+
+def rate_verdicts(rows: Sequence[Mapping[str, Any]]) -> list[tuple[Claim, str, int, int]]:
+    """(claim, group, true outcomes, outcomes) of every claim held to an issue's rate bar."""
+    return [(c, g, *rate(c, g, rows)) for c in CLAIMS for g in c.groups if c.expect.get(g) in ("rate", "rate-xfail")]
 
 
 if __name__ == "__main__":

@@ -7,8 +7,12 @@
 Every cell is a fresh full-length run of a bundled scenario (its own duration and seed) through the
 library (`run_scenario`) with the fault injected: the same seed gives the same run, so the table is
 the same on every machine and with any number of workers. It lies between the two marker lines in
-docs/faults.md; nothing else there is touched. It takes about two and a half minutes on two
-idle cores (some 4 CPU-minutes: 163 runs).
+docs/faults.md; nothing else there is touched.
+
+A third table runs the same faults on a declared subset of the terrain corpus (CORPUS_ROWS): the
+cooperative vehicle and tank test 4 (issue 18's two scenarios) over one profile of each kind nobody
+tuned on, at the scenario's own seed, each course flown to its end (`duration_s = "course"`). The
+cost of the last regeneration is written under the tables (`cost_note`).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import argparse
 import concurrent.futures
 import os
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,6 +50,13 @@ FAULTS: tuple[tuple[str, tuple[str, ...]], ...] = (
 UNGUARDED_SCENARIOS = ("sim-steep-cooperative", "tank-test4")
 UNGUARDED = {"plant.watchdog_s": 0.0, "agents.pilot.stale_s": 0.0}
 
+# (scenario, corpus profile): the corpus rows. Issue 18's two scenarios over one profile of each kind
+# (the 500 m vehicle profiles, the 30 m tank courses) — kinds, not cherry-picked courses.
+CORPUS_ROWS: tuple[tuple[str, str], ...] = tuple(
+    [("sim-steep-cooperative", f"vehicle/{kind}-1") for kind in
+     ("canyon", "escarpment", "fractal", "ridge_field", "seamount", "shelf_break", "smooth", "stairs", "steep")]
+    + [("tank-test4", f"tank/{kind}-1") for kind in ("tank", "tank_hills", "tank_walls")])
+
 SCENARIOS = ("sim-smooth-pursuit", "sim-smooth-cooperative", "sim-steep-tf1", "sim-steep-pursuit",
              "sim-steep-cooperative", "tank-test1", "tank-test2", "tank-test3", "tank-test4",
              "tank-test5", "tank-test6", "tank-test7", "tank-test8")
@@ -68,12 +80,15 @@ class Cell:
         return f"{text} {marks}".strip()
 
 
-def measure(scenario: str, faults: tuple[str, ...], guarded: bool = True) -> Cell:
-    """Run `scenario` full length with `faults` (with the safety layer, or without it) and return its Cell."""
-    from aop.scenario import load
+def measure(scenario: str, faults: tuple[str, ...], guarded: bool = True, terrain: str | None = None) -> Cell:
+    """Run `scenario` full length with `faults` (with the safety layer, or without it) and return its
+    Cell; with `terrain` (a corpus profile, `vehicle/steep-1`) over that profile to its end."""
+    from aop.scenario import corpus, load
     from aop.scenario.runner import run_scenario
 
     loaded = load(scenario) if guarded else load(scenario).with_overrides(UNGUARDED)
+    if terrain is not None:
+        loaded = loaded.with_overrides({"terrain.csv": str(corpus.path(terrain)), "duration_s": "course"})
     result = run_scenario(loaded, faults=[f for f in faults if applies(f, loaded)])
     summary, built = result.summary, result.built
     watchdog = built.world.watchdog
@@ -92,29 +107,46 @@ def applies(spec: str, scenario) -> bool:
                for name in (fault.agent, fault.sender, fault.receiver))
 
 
-def _measure(job: tuple[str, int, bool]) -> tuple[tuple[str, int, bool], Cell]:
-    scenario, column, guarded = job
-    return job, measure(scenario, FAULTS[column][1], guarded)
+Job = tuple   # (scenario, fault column, guarded) or (scenario, fault column, guarded, corpus profile)
 
 
-def measure_all(jobs: int | None = None) -> dict[tuple[str, int, bool], Cell]:
-    """Every (scenario, fault column, guarded) cell, run in `jobs` worker processes."""
-    work = [(s, c, True) for s in SCENARIOS for c in range(len(FAULTS))]
+def _measure(job: Job) -> tuple[Job, Cell, float]:
+    start = time.process_time()
+    scenario, column, guarded, *terrain = job
+    cell = measure(scenario, FAULTS[column][1], guarded, terrain[0] if terrain else None)
+    return job, cell, time.process_time() - start
+
+
+def work_list() -> list[Job]:
+    """Every cell of the three tables: the bundled scenarios, unguarded, the corpus rows."""
+    work: list[Job] = [(s, c, True) for s in SCENARIOS for c in range(len(FAULTS))]
     work += [(s, c, False) for s in UNGUARDED_SCENARIOS for c in range(1, len(FAULTS))]
+    work += [(s, c, True, t) for s, t in CORPUS_ROWS for c in range(len(FAULTS))]
+    return work
+
+
+def measure_all(jobs: int | None = None) -> tuple[dict[Job, Cell], dict[str, float]]:
+    """Every cell, run in `jobs` worker processes, and the CPU-seconds of the runs: bundled, corpus."""
+    work = work_list()
     if jobs == 1:
-        return dict(_measure(job) for job in work)
-    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
-        return dict(pool.map(_measure, work))
+        done = [_measure(job) for job in work]
+    else:
+        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
+            done = list(pool.map(_measure, work))
+    cpu = {"bundled": sum(s for job, _, s in done if len(job) == 3),
+           "corpus": sum(s for job, _, s in done if len(job) == 4)}
+    return {job: cell for job, cell, _ in done}, cpu
 
 
-def render(cells: dict[tuple[str, int, bool], Cell]) -> str:
-    """The markdown tables (between the markers): with the safety layer, its tally, without it."""
+def render(cells: dict[Job, Cell]) -> str:
+    """The markdown tables (between the markers): with the safety layer, its tally, without it, and
+    the corpus rows with their tally."""
     header = "| scenario | " + " | ".join(label for label, _ in FAULTS) + " |"
     lines = [header, "|---|" + "---|" * len(FAULTS)]
     for scenario in SCENARIOS:
         lines.append(f"| {scenario} | " + " | ".join(cells[(scenario, c, True)].render()
                                                    for c in range(len(FAULTS))) + " |")
-    faulty = [cell for (s, c, guarded), cell in cells.items() if c > 0 and guarded]
+    faulty = [cell for (s, c, guarded, *t), cell in cells.items() if c > 0 and guarded and not t]
     survived = sum(not cell.collided for cell in faulty)
     lines.append("")
     clean = sum(not cells[(s, 0, True)].collided for s in SCENARIOS)
@@ -128,7 +160,28 @@ def render(cells: dict[tuple[str, int, bool], Cell]) -> str:
     for scenario in UNGUARDED_SCENARIOS:
         lines.append(f"| {scenario} | " + " | ".join(cells[(scenario, c, False)].render()
                                                    for c in range(1, len(FAULTS))) + " |")
+    lines.append("")
+    lines.append("On the terrain corpus (the scenario over the profile, seed 1, the whole course):")
+    lines.append("")
+    lines.append("| scenario | profile | " + " | ".join(label for label, _ in FAULTS) + " |")
+    lines.append("|---|---|" + "---|" * len(FAULTS))
+    for scenario, terrain in CORPUS_ROWS:
+        lines.append(f"| {scenario} | {terrain} | " + " | ".join(cells[(scenario, c, True, terrain)].render()
+                                                                for c in range(len(FAULTS))) + " |")
+    corpus_faulty = [cells[(s, c, True, t)] for s, t in CORPUS_ROWS for c in range(1, len(FAULTS))]
+    corpus_clean = sum(not cells[(s, 0, True, t)].collided for s, t in CORPUS_ROWS)
+    lines.append("")
+    lines.append(f"{sum(not cell.collided for cell in corpus_faulty)} of {len(corpus_faulty)} faulty corpus runs "
+                 f"survived without collision ({corpus_clean} of {len(CORPUS_ROWS)} fault-free).")
     return "\n".join(lines)
+
+
+def cost_note(cpu: dict[str, float], wall_s: float, jobs: int) -> str:
+    """The last regeneration's cost, written under the tables."""
+    runs = len(work_list())
+    return (f"The last regeneration: {runs} runs, {cpu['bundled']:.0f} CPU-seconds for the bundled tables and "
+            f"{cpu['corpus']:.0f} for the corpus rows, {wall_s:.0f} s of wall time on {jobs} worker process{'es' if jobs != 1 else ''} "
+            f"— on 2 idle cores about {(cpu['bundled'] + cpu['corpus']) / 2 / 60:.1f} minutes.")
 
 
 def splice(document: str, table: str) -> str:
@@ -148,17 +201,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="exit 1 if docs/faults.md's table is stale")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
     args = parser.parse_args(argv)
-    table = render(measure_all(args.jobs or os.cpu_count()))
+    jobs = args.jobs or os.cpu_count() or 1
+    start = time.perf_counter()
+    cells, cpu = measure_all(jobs)
+    table = render(cells)
     document = DOC.read_text(encoding="utf-8")
     if args.check:
-        if committed_table(document) != table:
+        if tables_of(committed_table(document)) != table:
             print("error: the fault table in docs/faults.md is stale; run scripts/make_fault_table.py",
                   file=sys.stderr)
             return 1
         return 0
-    DOC.write_text(splice(document, table), encoding="utf-8")
+    DOC.write_text(splice(document, table + "\n\n" + cost_note(cpu, time.perf_counter() - start, jobs)),
+                   encoding="utf-8")
     print(table)
     return 0
+
+
+def tables_of(committed: str) -> str:
+    """The committed text between the markers without its cost note (which no rerun reproduces)."""
+    lines = committed.splitlines()
+    while lines and (lines[-1].startswith("The last regeneration:") or not lines[-1].strip()):
+        lines.pop()
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

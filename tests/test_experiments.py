@@ -2,11 +2,13 @@
 terrains: scripts/make_experiments.py defines each claim (CLAIMS), measures it over its sweeps and
 writes docs/experiments.md's tables from docs/data/experiments.csv.
 
-The default run checks every claim of the bundled scenarios on a fixed subset, seeds 0 and 1 (26
-runs), against what the script says the tests hold it to: every outcome true, at least the bar, or a
-strict expected failure; and that the committed tables are those the committed rows give. The slow
-run (`-m slow`) reruns the whole plan for the full rates, and a subset of it to compare with the
-committed rows exactly (runs are deterministic per seed).
+The default run checks every claim on a fixed subset of the page's plan (the script's FAST_GROUPS:
+seeds 0 and 1 of the bundled scenarios, of one steep vehicle profile and of one tank course with
+walls, 48 runs) against what the script says the tests hold it to: every outcome true, at least the
+count bar, at least the issue's rate bar, or a strict expected failure; and that the committed
+tables are those the committed rows give. The slow run (`-m slow`) reruns the page's plan for its
+rates, a subset of it to compare with the committed rows exactly (runs are deterministic per seed),
+and the `--full` plan (every corpus profile, hours) for the rate bars.
 """
 
 from __future__ import annotations
@@ -36,68 +38,107 @@ def _script():
 
 mx = _script()
 TANK = mx.TANK
-FAST_SEEDS = (0, 1)
-FAST_GROUPS = [replace(mx.GROUP[name], seeds=FAST_SEEDS) for name in ("sim", "tank")]
+GROUP_NAMES = {g.name for g in mx.GROUPS}
 
 
 @lru_cache(maxsize=1)
 def fast_rows() -> tuple[dict, ...]:
-    """The bundled scenarios at seeds 0 and 1: the rows the script would write for them."""
-    return tuple(mx.measure(job) for job in mx.plans(FAST_GROUPS))
+    """The fast subset (FAST_GROUPS): the rows the script writes for those runs."""
+    rows, _ = mx.run_all(mx.plans(mx.FAST_GROUPS), workers=2)
+    return tuple(rows)
 
 
 def claim_cases(groups, fast: bool):
-    """(claim, group) cases; an xfail claim, or on seeds 0-1 a bar of 0 there, a strict xfail."""
+    """(claim, group) cases; an xfail claim, a rate bar not met today (unless a count bar holds it on
+    the fast subset), or on the fast subset a count bar of 0 there: a strict xfail."""
     cases = []
     for claim in mx.CLAIMS:
         for group in claim.groups:
-            if group not in groups:
+            if group not in groups or (fast and (claim.key, group) in mx.FAST_NOT_APPLICABLE):
                 continue
-            marks = ()
-            if claim.expect.get(group) == "xfail":
+            expect, marks = claim.expect.get(group), ()
+            if expect == "xfail":
                 marks = pytest.mark.xfail(strict=True, reason=f"not reproduced: {claim.reason}")
-            elif fast and claim.expect.get(group) == "bar" and claim.fast_bars[group] == 0:
+            elif expect == "rate-xfail" and not (fast and group in claim.fast_bars):
+                marks = pytest.mark.xfail(strict=True, reason=f"below the issue's bar "
+                                          f"({claim.rate_bars[group]:.0%} of outcomes): {claim.reason}")
+            elif fast and expect == "bar" and claim.fast_bars[group] == 0:
                 marks = pytest.mark.xfail(strict=True, reason=f"holds on {claim.bars[group]} outcomes of the "
-                                          "full plan, on neither seed 0 nor 1 (docs/experiments.md)")
+                                          "page's plan, on none of the fast subset (docs/experiments.md)")
             cases.append(pytest.param(claim.key, group, marks=marks, id=f"{claim.key}-{group}"))
     return cases
 
 
-def check(claim, group: str, got: list[bool], bar: float | int | None) -> None:
+def check(claim, group: str, got: list[bool], fast: bool) -> None:
     """The claim's outcomes against what the tests hold it to (docs/experiments.md)."""
     assert got, f"{claim.key} has no outcome in {group}"
-    if claim.expect.get(group) == "bar" and bar:
-        assert sum(got) >= bar, f"{claim.key} in {group}: {sum(got)}/{len(got)}, the bar is {bar}"
+    expect, k, n = claim.expect.get(group), sum(got), len(got)
+    count = (claim.fast_bars if fast else claim.bars).get(group)
+    if expect == "bar" and count:
+        assert k >= count, f"{claim.key} in {group}: {k}/{n}, the bar is {count}"
+    elif expect in ("rate", "rate-xfail") and fast and count is not None:
+        assert k >= count, f"{claim.key} in {group}: {k}/{n} on the fast subset, its bar is {count}"
+    elif expect in ("rate", "rate-xfail"):
+        bar = claim.rate_bars[group]
+        assert k >= bar * n, f"{claim.key} in {group}: {k}/{n}, the issue's bar is {bar:.0%}"
     else:   # it holds on every outcome (for an xfail: the paper's claim, expected to fail)
-        assert all(got), f"{claim.key} in {group}: {sum(got)}/{len(got)}"
+        assert all(got), f"{claim.key} in {group}: {k}/{n}"
 
 
 # ------------------------------------------------------------------------------ the claims, fast
 
-@pytest.mark.parametrize("key, group", claim_cases({"sim", "tank"}, fast=True))
-def test_claim_on_seeds_0_and_1(key, group):
+@pytest.mark.parametrize("key, group", claim_cases(GROUP_NAMES, fast=True))
+def test_claim_on_the_fast_subset(key, group):
     claim = mx.CLAIM[key]
-    got = mx.outcomes(claim, group, fast_rows())
-    check(claim, group, got, claim.fast_bars.get(group))
+    check(claim, group, mx.outcomes(claim, group, fast_rows()), fast=True)
 
 
 def test_every_claim_says_how_it_is_held():
     for claim in mx.CLAIMS:
         for group in claim.groups:
-            assert claim.expect.get(group, "holds") in ("holds", "bar", "xfail"), (claim.key, group)
-            if claim.expect.get(group) == "bar":
+            expect = claim.expect.get(group, "holds")
+            assert expect in ("holds", "bar", "xfail", "rate", "rate-xfail"), (claim.key, group)
+            if expect == "bar":
                 assert group in claim.bars, (claim.key, group)
-                if group in ("sim", "tank"):
+                if (claim.key, group) not in mx.FAST_NOT_APPLICABLE:
                     assert group in claim.fast_bars, (claim.key, group)
-            if claim.expect.get(group) == "xfail":
+            if expect in ("rate", "rate-xfail"):
+                assert 0.0 < claim.rate_bars[group] <= 1.0, (claim.key, group)
+            if expect in ("xfail", "rate-xfail"):
                 assert claim.reason, claim.key
+
+
+def test_the_fast_subset_is_part_of_the_pages_plan():
+    page = {(g, s.name, s.seed, s.terrain) for g, s in mx.plans()}
+    assert {(g, s.name, s.seed, s.terrain) for g, s in mx.plans(mx.FAST_GROUPS)} <= page
+
+
+def test_the_path_measures_of_a_surfacing_run_and_of_a_tank_wall():
+    """deep_surface_time_s counts only the time at the surface over bed deeper than 2·z0, and
+    wall_clearance_m is the distance to a wall, not to the bed (constructed paths)."""
+    import numpy as np
+
+    from aop.plants.terrain import Terrain
+
+    sea = Terrain(np.array([0.0, 50.0, 100.0]), np.array([15.0, 15.0, 60.0])).with_ceiling(0.0)
+    t = np.arange(0.0, 10.0, 1.0)
+    x = np.linspace(0.0, 90.0, 10)             # x = 0..40 over 15 m of bed, 50..90 over deeper
+    z = np.zeros(10)                           # at the surface the whole run
+    # bed deeper than 20 m from x = 60 on: the intervals starting at x = 60, 70, 80 (x = 90 is the end)
+    assert mx.deep_surface_time(sea, t, x, z, z0=10.0) == pytest.approx(3.0)
+    assert mx.deep_surface_time(sea, t, x, z + 1.0, z0=10.0) == 0.0            # below the surface
+    assert mx.wall_clearance(sea, x, z) is None                                # no tank
+    tank = Terrain(np.array([0.0, 10.0, 10.01, 20.0]), np.array([10.0, 10.0, 6.0, 6.0])).with_ceiling(0.0, solid=True)
+    xs, zs = np.array([5.0, 9.0]), np.array([8.0, 8.0])
+    assert mx.wall_clearance(tank, xs, zs) == pytest.approx(1.0, abs=0.01)     # the step's side, 1 m ahead
+    assert mx.wall_clearance(tank, np.array([15.0]), np.array([1.5])) == pytest.approx(1.5)   # the far side
 
 
 @pytest.mark.parametrize("name", TANK)
 def test_tank_runs_stay_inside_the_tank(name):
     """The tank's far side (z = 0) is a wall (a solid ceiling): no run reaches or passes it."""
     for row in fast_rows():
-        if row["scenario"] == name:
+        if row["scenario"] == name and row["group"] == "tank":
             assert row["status"] == "ok" and not row["collided"]
             assert row["shallowest_m"] > 0.5
 
@@ -151,10 +192,30 @@ def full_rows() -> tuple[dict, ...]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("key, group", claim_cases({g.name for g in mx.GROUPS}, fast=False))
+@pytest.mark.parametrize("key, group", claim_cases(GROUP_NAMES, fast=False))
 def test_claim_full_rate(key, group):
     claim = mx.CLAIM[key]
-    check(claim, group, mx.outcomes(claim, group, full_rows()), claim.bars.get(group))
+    check(claim, group, mx.outcomes(claim, group, full_rows()), fast=False)
+
+
+@lru_cache(maxsize=1)
+def full_plan_rows() -> tuple[dict, ...]:
+    rows, _ = mx.run_all(mx.plans(mx.FULL_GROUPS), workers=None)
+    return tuple(rows)
+
+
+def _rate_cases():
+    return [case for case in claim_cases(GROUP_NAMES, fast=False)
+            if mx.CLAIM[case.values[0]].expect.get(case.values[1]) in ("rate", "rate-xfail")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("key, group", _rate_cases())
+def test_claim_rate_bar_on_the_full_plan(key, group):
+    """`--full`: every corpus profile × seeds 0-19 (hours on two cores, docs/experiments.md): the
+    issue's rate bars over all of it."""
+    claim = mx.CLAIM[key]
+    check(claim, group, mx.outcomes(claim, group, full_plan_rows()), fast=False)
 
 
 @pytest.mark.slow
@@ -218,3 +279,16 @@ def test_tank_test7_survey_ends_when_enough_free_space_is_reported():
     assert after and all(abs(a - 90.0) < 1.0 for a in after)
     rows = {r["scenario"]: r for r in fast_rows() if r["seed"] == 1}
     assert rows["tank-test7"]["state_time_s.q1"] < rows["tank-test8"]["state_time_s.q1"]
+
+
+def test_the_pages_corpus_subset_is_one_profile_of_every_kind():
+    """Nothing picked by its outcome: the page's corpus groups fly the first profile of each kind the
+    corpus manifest holds, at each scale."""
+    from aop.scenario import corpus
+
+    for name, scale in (("corpus-vehicle", "vehicle"), ("corpus-tank", "tank")):
+        terrains = {spec.terrain for group, spec in mx.plans([mx.GROUP[name]])}
+        profiles = [corpus.get(t.split(":", 1)[1]) for t in terrains]
+        kinds = {p.kind for p in corpus.profiles() if p.scale == scale}
+        assert sorted(p.kind for p in profiles) == sorted(kinds)
+        assert {p.seed for p in profiles} == {1}

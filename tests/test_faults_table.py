@@ -88,3 +88,53 @@ def test_a_few_cells_match_a_fresh_run(scenario, label, guarded):
 @pytest.mark.slow
 def test_the_committed_table_is_not_stale():
     assert table.main(["--check"]) == 0
+
+
+# ------------------------------------------------------------------ the corpus rows (issue 18)
+
+def committed_corpus_cells() -> dict[tuple[str, str, str], str]:
+    """The cells of the committed corpus table: (scenario, profile, fault label) → cell."""
+    lines = table.committed_table().splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| scenario | profile |"))
+    labels = [c.strip() for c in lines[start].strip("|").split("|")][2:]
+    cells = {}
+    for line in lines[start + 2:]:
+        if not line.startswith("| "):
+            break
+        scenario, profile, *values = [c.strip() for c in line.strip("|").split("|")]
+        cells.update({(scenario, profile, label): value for label, value in zip(labels, values)})
+    return cells
+
+
+def test_the_committed_corpus_table_has_every_declared_row_and_fault():
+    cells = committed_corpus_cells()
+    assert {(s, p) for s, p, _ in cells} == set(table.CORPUS_ROWS)
+    assert {f for _, _, f in cells} == {label for label, _ in table.FAULTS}
+    assert len(cells) == len(table.CORPUS_ROWS) * len(table.FAULTS)
+    # one profile of each kind the corpus holds, no kind twice: rows were not picked by their outcome
+    from aop.scenario import corpus
+    kinds = {(p.scale, p.kind) for p in corpus.profiles()}
+    rows = {(corpus.get(p).scale, corpus.get(p).kind) for _, p in table.CORPUS_ROWS}
+    assert rows == kinds and len(rows) == len(table.CORPUS_ROWS)
+
+
+def test_the_committed_corpus_tally_is_that_of_its_cells():
+    cells = committed_corpus_cells()
+    faulty = [v for (_, _, label), v in cells.items() if label != "none"]
+    clean = [v for (_, _, label), v in cells.items() if label == "none"]
+    line = (f"{sum('collided' not in v for v in faulty)} of {len(faulty)} faulty corpus runs survived without "
+            f"collision ({sum('collided' not in v for v in clean)} of {len(clean)} fault-free).")
+    assert line in table.committed_table()
+
+
+def test_a_corpus_cell_matches_a_fresh_run():
+    scenario, profile, label = "tank-test4", "tank/tank_walls-1", "pilot killed"
+    column = [name for name, _ in table.FAULTS].index(label)
+    fresh = table.measure(scenario, table.FAULTS[column][1], True, profile).render()
+    assert fresh == committed_corpus_cells()[(scenario, profile, label)]
+
+
+def test_the_stale_check_ignores_only_the_cost_note():
+    text = "| a |\n\nThe last regeneration: 3 runs"
+    assert table.tables_of(text) == "| a |"
+    assert table.tables_of("| a |\n| b |") == "| a |\n| b |"
