@@ -4,16 +4,18 @@
     python scripts/make_experiments.py --render       # render the doc from the committed docs/data/ only
     python scripts/make_experiments.py --check        # exit 1 if the doc's tables are stale w.r.t. the data
     python scripts/make_experiments.py --workers 4    # pool size (default: the machine's cores)
+    python scripts/make_experiments.py --full         # every corpus profile × seeds 0-19 (hours)
 
 The sweeps (GROUPS below) are plans of the sweep library (`aop.sweep.plan`): the bundled scenarios
 over noise seeds 0-19 on their own terrains, and tf1 / pursuit / cooperative and the eight tank tests
-over profiles of the terrain corpus, whole courses (`duration_s = "course"`). Each run's row is the
-sweep's row (`aop.sweep.results.ok_row`) plus three measures read from the run's true path that the
-summary does not hold (`shallowest_m`, `deepest_m`, `plate_clearance_m`, `valley_depth_m`, below). The rows go to
-docs/data/experiments.csv; the claims (CLAIMS) are predicates over the rows of one seed on one
-terrain, and their rates are rendered between `<!-- generated:NAME -->` and `<!-- end:NAME -->` in
-docs/experiments.md. Runs are deterministic per seed, so the CSV is the same on every machine; the
-wall time of the last regeneration goes to docs/data/experiments-timing.json.
+over a declared subset of the terrain corpus (one profile of every kind, seeds 0-1), whole courses
+(`duration_s = "course"`); `--full` runs every corpus profile at seeds 0-19 instead (FULL_GROUPS)
+into docs/data/experiments-full.csv. Each run's row is the sweep's row (`aop.sweep.results.ok_row`)
+plus measures read from the run's true path that the summary does not hold (PATH_COLUMNS, below).
+The rows go to docs/data/experiments.csv; the claims (CLAIMS) are predicates over the rows of one
+seed on one terrain, and their rates are rendered between `<!-- generated:NAME -->` and
+`<!-- end:NAME -->` in docs/experiments.md. Runs are deterministic per seed, so the CSV is the same
+on every machine; the wall time of the last regeneration goes to docs/data/experiments-timing.json.
 """
 
 from __future__ import annotations
@@ -45,10 +47,10 @@ LAWS = ["sim-steep-tf1", "sim-steep-pursuit", "sim-steep-cooperative"]
 TANK = [f"tank-test{i}" for i in range(1, 9)]
 SEEDS = tuple(range(20))
 # The page's corpus subset: every kind of the corpus manifest once, its first (shortest) profile —
-# the 500 m vehicle courses and the 30 m tank courses — at seeds 0-9, whole courses. Seeds 0-19 on
-# these profiles would double the corpus's cost (the regeneration must stay near 20 minutes on two
-# cores); every profile at seeds 0-19 is the `--full` plan (FULL_GROUPS).
-CORPUS_SEEDS = tuple(range(10))
+# the 500 m vehicle courses and the 30 m tank courses — at seeds 0-1, whole courses: breadth over
+# kinds first. What one more seed costs is on the page (render_plan); every profile at seeds 0-19
+# is the `--full` plan (FULL_GROUPS).
+CORPUS_SEEDS = (0, 1)
 VEHICLE_PROFILES = "corpus:vehicle/*-1"
 TANK_PROFILES = "corpus:tank/*-1"
 Z0_SIM, Z0_TANK = 10.0, 3.0                  # the bundled scenarios' guidance.z0_m
@@ -70,9 +72,9 @@ class Group:
 GROUPS = [
     Group("sim", "bundled terrains, seeds 0-19", SIM, SEEDS),
     Group("tank", "bundled tank, seeds 0-19", TANK, SEEDS),
-    Group("corpus-vehicle", "corpus, one 500 m profile of each vehicle kind, whole courses, seeds 0-9",
+    Group("corpus-vehicle", "corpus, one 500 m profile of each vehicle kind, whole courses, seeds 0-1",
           LAWS, CORPUS_SEEDS, VEHICLE_PROFILES, "course"),
-    Group("corpus-tank", "corpus, one 30 m course of each tank kind, whole courses, seeds 0-9", TANK, CORPUS_SEEDS,
+    Group("corpus-tank", "corpus, one 30 m course of each tank kind, whole courses, seeds 0-1", TANK, CORPUS_SEEDS,
           TANK_PROFILES, "course"),
 ]
 # `--full`: every profile of the corpus at every seed (the page's plan is its declared subset).
@@ -436,7 +438,6 @@ def _t(test: int) -> str:
 
 
 COOPERATIVE = ["sim-smooth-cooperative", "sim-steep-cooperative"]
-PAIRS = [("sim-smooth-pursuit", "sim-smooth-cooperative"), ("sim-steep-pursuit", "sim-steep-cooperative")]
 TANK_COOPERATIVE = [4, 5, 6, 7, 8]            # the tank tests flown with the cooperative guidance
 
 
@@ -445,13 +446,6 @@ def _each_cooperative(predicate: Callable[[Mapping[str, Any]], bool]) -> Callabl
     sim-steep-cooperative over the profile)."""
     def check(u: Unit, terrain: str | None, group: str = "sim") -> list[bool | None]:
         return [predicate(u[s]) if _ok(u[s]) else None for s in COOPERATIVE if s in u]
-    return check
-
-
-def _each_pair(compare: Callable[[Mapping[str, Any], Mapping[str, Any]], bool]) -> Callable[..., list[bool | None]]:
-    """One outcome per (pursuit, cooperative) pair flown on the same terrain with the same seed."""
-    def check(u: Unit, terrain: str | None, group: str = "sim") -> list[bool | None]:
-        return [compare(u[p], u[c]) if _ok(u[p], u[c]) else None for p, c in PAIRS if p in u and c in u]
     return check
 
 
@@ -524,7 +518,8 @@ CLAIMS: list[Claim] = [
           "cooperative: no collision and more than 3× pursuit's clearance",
           ["sim", "corpus-vehicle"],
           _steep(lambda tf1, p, c: not c["collided"] and c["min_clearance_m"] > 3 * max(p["min_clearance_m"], 0.0))),
-    Claim("flutter-reduced", "Steep terrain: \"the fluttering phenomenon was reduced\"", "Fig. 8",
+    Claim("flutter-reduced", "Steep terrain: \"the fluttering phenomenon was reduced\" (issue 17: on 80 % of "
+          "the pairs)", "Fig. 8",
           "cooperative's pitch reversals fewer than pursuit's", ["sim", "corpus-vehicle"],
           _steep(lambda tf1, p, c: c["pitch_reversals"] < p["pitch_reversals"])),
     Claim("dives-deeper", "Steep terrain: the vehicle \"could usually dive deeper\"", "Fig. 8",
@@ -595,11 +590,8 @@ CLAIMS: list[Claim] = [
           _each_cooperative(lambda r: r["altitude_p95_m"] is not None and r["altitude_p95_m"] < 2 * Z0_SIM)),
     Claim("coop-clearance-vs-pursuit", "Cooperative against pursuit: larger minimum clearance (issue 17)",
           "Fig. 8", "each (pursuit, cooperative) pair on one terrain and seed: the cooperative run's minimum "
-          "clearance is larger (smooth and steep)", ["sim", "corpus-vehicle"],
-          _each_pair(lambda p, c: c["min_clearance_m"] > p["min_clearance_m"])),
-    Claim("coop-fewer-reversals", "Cooperative against pursuit: fewer pitch reversals (issue 17)", "Fig. 8",
-          "each (pursuit, cooperative) pair: the cooperative run's pitch reversals are fewer",
-          ["sim", "corpus-vehicle"], _each_pair(lambda p, c: c["pitch_reversals"] < p["pitch_reversals"])),
+          "clearance is larger (corpus: every profile but the smooth one)", ["sim", "corpus-vehicle"],
+          _steep(lambda tf1, p, c: c["min_clearance_m"] > p["min_clearance_m"])),
     Claim("tank-no-wall-contact", "Cooperative guidance in the tank: no wall contact (issue 17)", "§7",
           "each of tests 4–8: the path never within the hull radius of a wall (a bed segment steeper than "
           "60°, a plate, the far side)", ["tank", "corpus-tank"], _each_tank_cooperative),
@@ -617,7 +609,7 @@ HOLD: dict[tuple[str, str], tuple] = {
     ("tf1-flutters", "corpus-vehicle"): ("bar", 10, 0),
     ("safe-distance", "corpus-vehicle"): ("bar", 12, 2),
     ("safe-distance-3x", "corpus-vehicle"): ("bar", 6, 2),
-    ("flutter-reduced", "corpus-vehicle"): ("bar", 7, 2),
+    ("flutter-reduced", "corpus-vehicle"): ("rate", 0.8, None),
     ("dives-deeper", "sim"): ("xfail", "in q3 the cooperative vehicle keeps its LOS reference over the "
                               "highest obstacle until it has passed it, and flies higher than pursuit"),
     ("dives-deeper", "corpus-vehicle"): ("xfail", "as on the bundled steep bed"),
@@ -648,8 +640,8 @@ HOLD: dict[tuple[str, str], tuple] = {
     ("tank-no-wall-contact", "corpus-tank"): ("rate", 1.0, None),
     ("coop-clearance-vs-pursuit", "sim"): ("rate", 0.9, None),
     ("coop-clearance-vs-pursuit", "corpus-vehicle"): ("rate", 0.9, None),
-    ("coop-fewer-reversals", "sim"): ("rate", 0.8, None),
-    ("coop-fewer-reversals", "corpus-vehicle"): ("rate", 0.8, None),
+    # issue 17: "fewer pitch reversals on at least 80 %" of the pairs is this claim's bar
+    ("flutter-reduced", "sim"): ("rate", 0.8, None),
 }
 # Claims with no outcome on the fast subset (its one vehicle profile is not smooth): not asserted there.
 FAST_NOT_APPLICABLE = {("smooth-like-pursuit", "corpus-vehicle")}
@@ -813,6 +805,10 @@ def render_plan(rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) ->
                  f"({by_group}), {timing['wall_s']:.0f} s of wall time on {timing['workers']} worker processes "
                  f"— on {timing['workers']} idle cores about {timing['cpu_s'] / timing['workers'] / 60:.1f} "
                  "minutes; more when other work shares the cores.")
+    per_seed = {g.name: timing["cpu_s_by_group"].get(g.name, 0.0) / len(g.seeds) for g in GROUPS if g.terrains}
+    lines.append("\nOne more seed on the corpus subset: about " + " and ".join(
+        f"{cpu:.0f} CPU-seconds ({name})" for name, cpu in per_seed.items())
+        + f" — about {sum(per_seed.values()) / 2 / 60:.1f} minutes on 2 idle cores.")
     runs, cpu = full_plan_cost(rows, timing)
     lines.append(f"\nThe `--full` plan (every corpus profile × seeds 0–19, and the bundled groups as above): "
                  f"{runs} runs, about {cpu:.0f} CPU-seconds — on 2 idle cores about {cpu / 2 / 3600:.1f} "

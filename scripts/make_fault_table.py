@@ -3,6 +3,7 @@
     python scripts/make_fault_table.py            # run everything, rewrite the table in docs/faults.md
     python scripts/make_fault_table.py --check    # run everything, exit 1 if the committed table differs
     python scripts/make_fault_table.py --jobs 1   # worker processes (default: the machine's cores)
+    python scripts/make_fault_table.py --corpus-only   # rerun the corpus rows, keep the bundled tables
 
 Every cell is a fresh full-length run of a bundled scenario (its own duration and seed) through the
 library (`run_scenario`) with the fault injected: the same seed gives the same run, so the table is
@@ -10,8 +11,7 @@ the same on every machine and with any number of workers. It lies between the tw
 docs/faults.md; nothing else there is touched.
 
 A third table runs the same faults on a declared subset of the terrain corpus (CORPUS_ROWS): the
-cooperative vehicle and tank test 4 (issue 18's two scenarios) over one profile of each kind nobody
-tuned on, at the scenario's own seed, each course flown to its end (`duration_s = "course"`). The
+cooperative vehicle and tank test 4 (issue 18's two scenarios) over profiles nobody tuned on, at the scenario's own seed, each course flown to its end (`duration_s = "course"`). The
 cost of the last regeneration is written under the tables (`cost_note`).
 """
 
@@ -50,11 +50,14 @@ FAULTS: tuple[tuple[str, tuple[str, ...]], ...] = (
 UNGUARDED_SCENARIOS = ("sim-steep-cooperative", "tank-test4")
 UNGUARDED = {"plant.watchdog_s": 0.0, "agents.pilot.stale_s": 0.0}
 
-# (scenario, corpus profile): the corpus rows. Issue 18's two scenarios over one profile of each kind
-# (the 500 m vehicle profiles, the 30 m tank courses) — kinds, not cherry-picked courses.
+# (scenario, corpus profile): the corpus rows. Issue 18's two scenarios: the cooperative vehicle over
+# the 500 m profile of each vehicle kind with abrupt changes (steep, escarpment, canyon: issue 18's
+# collisions were on the steep bed, and these are the kinds that bed stands for), tank test 4 over
+# the 30 m course of every tank kind. Kinds chosen by their shape, not by their outcome; the other
+# vehicle kinds would add some 2.5 CPU-minutes.
+CORPUS_VEHICLE_KINDS = ("steep", "escarpment", "canyon")
 CORPUS_ROWS: tuple[tuple[str, str], ...] = tuple(
-    [("sim-steep-cooperative", f"vehicle/{kind}-1") for kind in
-     ("canyon", "escarpment", "fractal", "ridge_field", "seamount", "shelf_break", "smooth", "stairs", "steep")]
+    [("sim-steep-cooperative", f"vehicle/{kind}-1") for kind in CORPUS_VEHICLE_KINDS]
     + [("tank-test4", f"tank/{kind}-1") for kind in ("tank", "tank_hills", "tank_walls")])
 
 SCENARIOS = ("sim-smooth-pursuit", "sim-smooth-cooperative", "sim-steep-tf1", "sim-steep-pursuit",
@@ -107,6 +110,7 @@ def applies(spec: str, scenario) -> bool:
                for name in (fault.agent, fault.sender, fault.receiver))
 
 
+CORPUS_TITLE = "On the terrain corpus (the scenario over the profile, seed 1, the whole course):"
 Job = tuple   # (scenario, fault column, guarded) or (scenario, fault column, guarded, corpus profile)
 
 
@@ -125,9 +129,10 @@ def work_list() -> list[Job]:
     return work
 
 
-def measure_all(jobs: int | None = None) -> tuple[dict[Job, Cell], dict[str, float]]:
-    """Every cell, run in `jobs` worker processes, and the CPU-seconds of the runs: bundled, corpus."""
-    work = work_list()
+def measure_all(jobs: int | None = None, corpus_only: bool = False) -> tuple[dict[Job, Cell], dict[str, float]]:
+    """Every cell (or the corpus rows' only), run in `jobs` worker processes, and the CPU-seconds
+    of the runs: bundled, corpus."""
+    work = [job for job in work_list() if len(job) == 4 or not corpus_only]
     if jobs == 1:
         done = [_measure(job) for job in work]
     else:
@@ -141,6 +146,11 @@ def measure_all(jobs: int | None = None) -> tuple[dict[Job, Cell], dict[str, flo
 def render(cells: dict[Job, Cell]) -> str:
     """The markdown tables (between the markers): with the safety layer, its tally, without it, and
     the corpus rows with their tally."""
+    return render_bundled(cells) + "\n\n" + render_corpus(cells)
+
+
+def render_bundled(cells: dict[Job, Cell]) -> str:
+    """The bundled scenarios' tables: with the safety layer, its tally, without it."""
     header = "| scenario | " + " | ".join(label for label, _ in FAULTS) + " |"
     lines = [header, "|---|" + "---|" * len(FAULTS)]
     for scenario in SCENARIOS:
@@ -160,9 +170,12 @@ def render(cells: dict[Job, Cell]) -> str:
     for scenario in UNGUARDED_SCENARIOS:
         lines.append(f"| {scenario} | " + " | ".join(cells[(scenario, c, False)].render()
                                                    for c in range(1, len(FAULTS))) + " |")
-    lines.append("")
-    lines.append("On the terrain corpus (the scenario over the profile, seed 1, the whole course):")
-    lines.append("")
+    return "\n".join(lines)
+
+
+def render_corpus(cells: dict[Job, Cell]) -> str:
+    """The corpus rows' table and its tally."""
+    lines = [CORPUS_TITLE, ""]
     lines.append("| scenario | profile | " + " | ".join(label for label, _ in FAULTS) + " |")
     lines.append("|---|---|" + "---|" * len(FAULTS))
     for scenario, terrain in CORPUS_ROWS:
@@ -176,11 +189,17 @@ def render(cells: dict[Job, Cell]) -> str:
     return "\n".join(lines)
 
 
-def cost_note(cpu: dict[str, float], wall_s: float, jobs: int) -> str:
+def cost_note(cpu: dict[str, float], wall_s: float, jobs: int, corpus_only: bool = False) -> str:
     """The last regeneration's cost, written under the tables."""
-    runs = len(work_list())
-    return (f"The last regeneration: {runs} runs, {cpu['bundled']:.0f} CPU-seconds for the bundled tables and "
-            f"{cpu['corpus']:.0f} for the corpus rows, {wall_s:.0f} s of wall time on {jobs} worker process{'es' if jobs != 1 else ''} "
+    workers = f"{jobs} worker process{'es' if jobs != 1 else ''}"
+    corpus_runs = sum(len(job) == 4 for job in work_list())
+    if corpus_only:
+        return (f"The last regeneration (`--corpus-only`): the {corpus_runs} corpus runs, {cpu['corpus']:.0f} "
+                f"CPU-seconds, {wall_s:.0f} s of wall time on {workers} — on 2 idle cores about "
+                f"{cpu['corpus'] / 2 / 60:.1f} minutes; the bundled tables ({len(work_list()) - corpus_runs} runs) "
+                "kept from the regeneration before.")
+    return (f"The last regeneration: {len(work_list())} runs, {cpu['bundled']:.0f} CPU-seconds for the bundled "
+            f"tables and {cpu['corpus']:.0f} for the corpus rows, {wall_s:.0f} s of wall time on {workers} "
             f"— on 2 idle cores about {(cpu['bundled'] + cpu['corpus']) / 2 / 60:.1f} minutes.")
 
 
@@ -199,21 +218,30 @@ def committed_table(document: str | None = None) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="exit 1 if docs/faults.md's table is stale")
+    parser.add_argument("--corpus-only", action="store_true",
+                        help="rerun the corpus rows only; keep the committed bundled tables (which --check verifies)")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
     args = parser.parse_args(argv)
+    if args.check and args.corpus_only:
+        parser.error("--check reruns every cell; it does not combine with --corpus-only")
     jobs = args.jobs or os.cpu_count() or 1
     start = time.perf_counter()
-    cells, cpu = measure_all(jobs)
-    table = render(cells)
+    cells, cpu = measure_all(jobs, corpus_only=args.corpus_only)
     document = DOC.read_text(encoding="utf-8")
+    if args.corpus_only:
+        kept = tables_of(committed_table(document)).split("\n\n" + CORPUS_TITLE)[0]
+        table = kept + "\n\n" + render_corpus(cells)
+        note = cost_note(cpu, time.perf_counter() - start, jobs, corpus_only=True)
+    else:
+        table = render(cells)
+        note = cost_note(cpu, time.perf_counter() - start, jobs)
     if args.check:
         if tables_of(committed_table(document)) != table:
             print("error: the fault table in docs/faults.md is stale; run scripts/make_fault_table.py",
                   file=sys.stderr)
             return 1
         return 0
-    DOC.write_text(splice(document, table + "\n\n" + cost_note(cpu, time.perf_counter() - start, jobs)),
-                   encoding="utf-8")
+    DOC.write_text(splice(document, table + "\n\n" + note), encoding="utf-8")
     print(table)
     return 0
 

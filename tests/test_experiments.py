@@ -59,12 +59,12 @@ def claim_cases(groups, fast: bool):
             expect, marks = claim.expect.get(group), ()
             if expect == "xfail":
                 marks = pytest.mark.xfail(strict=True, reason=f"not reproduced: {claim.reason}")
+            elif fast and claim.fast_bars.get(group) == 0:
+                marks = pytest.mark.xfail(strict=True, reason="holds on some outcomes of the page's plan, on "
+                                          "none of the fast subset (docs/experiments.md)")
             elif expect == "rate-xfail" and not (fast and group in claim.fast_bars):
                 marks = pytest.mark.xfail(strict=True, reason=f"below the issue's bar "
                                           f"({claim.rate_bars[group]:.0%} of outcomes): {claim.reason}")
-            elif fast and expect == "bar" and claim.fast_bars[group] == 0:
-                marks = pytest.mark.xfail(strict=True, reason=f"holds on {claim.bars[group]} outcomes of the "
-                                          "page's plan, on none of the fast subset (docs/experiments.md)")
             cases.append(pytest.param(claim.key, group, marks=marks, id=f"{claim.key}-{group}"))
     return cases
 
@@ -76,7 +76,7 @@ def check(claim, group: str, got: list[bool], fast: bool) -> None:
     count = (claim.fast_bars if fast else claim.bars).get(group)
     if expect == "bar" and count:
         assert k >= count, f"{claim.key} in {group}: {k}/{n}, the bar is {count}"
-    elif expect in ("rate", "rate-xfail") and fast and count is not None:
+    elif expect in ("rate", "rate-xfail") and fast and count:
         assert k >= count, f"{claim.key} in {group}: {k}/{n} on the fast subset, its bar is {count}"
     elif expect in ("rate", "rate-xfail"):
         bar = claim.rate_bars[group]
@@ -277,7 +277,7 @@ def test_tank_test7_survey_ends_when_enough_free_space_is_reported():
     assert max(steered) > 95.0                    # the beam did turn up over the obstacle
     after = [p["mount_deg"][1] for p in pings if pilot[end]["t"] + 2.0 < p["time"] < pilot[end]["t"] + 4.0]
     assert after and all(abs(a - 90.0) < 1.0 for a in after)
-    rows = {r["scenario"]: r for r in fast_rows() if r["seed"] == 1}
+    rows = {r["scenario"]: r for r in fast_rows() if r["seed"] == 1 and r["group"] == "tank"}
     assert rows["tank-test7"]["state_time_s.q1"] < rows["tank-test8"]["state_time_s.q1"]
 
 

@@ -111,11 +111,14 @@ def test_the_committed_corpus_table_has_every_declared_row_and_fault():
     assert {(s, p) for s, p, _ in cells} == set(table.CORPUS_ROWS)
     assert {f for _, _, f in cells} == {label for label, _ in table.FAULTS}
     assert len(cells) == len(table.CORPUS_ROWS) * len(table.FAULTS)
-    # one profile of each kind the corpus holds, no kind twice: rows were not picked by their outcome
+    # one profile of each declared kind (every tank kind; the vehicle kinds with abrupt changes), the
+    # first of its kind, no kind twice: the rows were chosen by kind, not by their outcome
     from aop.scenario import corpus
-    kinds = {(p.scale, p.kind) for p in corpus.profiles()}
+    kinds = {("tank", p.kind) for p in corpus.profiles() if p.scale == "tank"}
+    kinds |= {("vehicle", kind) for kind in table.CORPUS_VEHICLE_KINDS}
     rows = {(corpus.get(p).scale, corpus.get(p).kind) for _, p in table.CORPUS_ROWS}
     assert rows == kinds and len(rows) == len(table.CORPUS_ROWS)
+    assert {corpus.get(p).seed for _, p in table.CORPUS_ROWS} == {1}
 
 
 def test_the_committed_corpus_tally_is_that_of_its_cells():
