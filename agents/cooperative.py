@@ -113,7 +113,7 @@ class CooperativePilot(PilotLaws):
         percepts = Percepts(
             forward_range=fan.forward, forward_echo=fan.forward_echo,
             forward_looking=self.forward_looking(percept),
-            mapper_free=None if answer is None else bool(answer.found and answer.free_over),
+            mapper_free=None if answer is None else bool(answer.free_over),
             reference_distance=(None if self.reference is None else
                                 math.hypot(self.reference[0] - percept.x, self.reference[1] - percept.z)),
             passed_reference=self.reference is not None and percept.x > self.reference[0])
@@ -125,7 +125,7 @@ class CooperativePilot(PilotLaws):
                 answer, asked = self.ask_mapper(forward), True
                 point = (answer.x, answer.z) if answer.found else forward
                 self.reference = point
-                if not (answer.found and answer.free_over):
+                if not answer.free_over:
                     angle, target = self._max_with_los(percept, tf, point)
             elif symbol == NEAR_OBSTACLE and forward is not None:
                 self.reference = forward

@@ -9,20 +9,24 @@
 - `search.window(x, z, height)`: the Fig. 6 window search from the point mapper.aop takes from the
   pilot's `reference.coordinates`, with the height of free space wanted over the obstacle (the
   pilot's margin z0: "enough free space"); believes `highest.obstacle` (the whole
-  `WindowSearchResult`), `window.obstacle` and `window.space`, from which mapper.aop derives
-  `clearance`.
+  `WindowSearchResult`), `window.obstacle`, `window.space` and `window.origin` (the state of
+  the point's own cell), from which mapper.aop derives `clearance`;
+- `search.under(x, z, height)`: the same search in the window extending down from the point, and
+  `check.space.at(x, z, height)`: the free space at the point itself — what mapper.aop does with
+  a point the map no longer supports (its cell FREE, no obstacle near it).
 
 The grid lives in the agent's environment (`MapperEnvironment`), the mapper's own memory.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from aop.plants.grid import OccupancyGrid
+from aop.plants.grid import STATE_NAMES, OccupancyGrid, WindowSearchResult
 from aop.runtime.bindings import Actions
 
 from .sonar import believed_data
@@ -93,6 +97,18 @@ def update_grid(ctx):
     return True
 
 
+def _cells(env: MapperEnvironment, height: float) -> int | None:
+    """`height` m as whole cells (at least one), or None for 0 (up to the window's top row)."""
+    return max(1, int(math.ceil(float(height) / env.grid.cell - 1e-9))) if height > 0 else None
+
+
+def _believe_answer(ctx, result: WindowSearchResult) -> None:
+    ctx.believe("highest.obstacle", result)
+    ctx.believe("window.obstacle", "found" if result.found else "none")
+    # an empty window is not "no free space": its space is what the check at its origin found
+    ctx.believe("window.space", "free" if result.free_over else ("occupied" if result.found else "unknown"))
+
+
 @actions.primitive("search.window", instructions=0)
 def search_window(ctx, x, z, height):
     """The Fig. 6 search from (x, z), the free space over the obstacle checked up to `height` m
@@ -101,10 +117,38 @@ def search_window(ctx, x, z, height):
     env = ctx.env
     if not all(math.isfinite(v) for v in (x, z, height)):
         return False
-    needed = max(1, int(math.ceil(float(height) / env.grid.cell - 1e-9))) if height > 0 else None
-    result = env.grid.window_search((float(x), float(z)), size=env.window_cells, clearance_cells=needed)
+    result = env.grid.window_search((float(x), float(z)), size=env.window_cells,
+                                    clearance_cells=_cells(env, height))
     yield ctx.compute(instructions=4 * env.window_cells ** 2)
-    ctx.believe("highest.obstacle", result)
-    ctx.believe("window.obstacle", "found" if result.found else "none")
-    ctx.believe("window.space", "free" if result.free_over else "occupied")
+    _believe_answer(ctx, result)
+    ctx.believe("window.origin", STATE_NAMES[int(env.grid.state_at(float(x), float(z)))])
+    return True
+
+
+@actions.primitive("search.under", instructions=0)
+def search_under(ctx, x, z, height):
+    """The same search in the window that extends *down* from (x, z) (forward and deeper): the
+    obstacle under a point the map no longer holds occupied, and its top."""
+    env = ctx.env
+    if not all(math.isfinite(v) for v in (x, z, height)):
+        return False
+    result = env.grid.window_search((float(x), float(z)), size=env.window_cells, z_direction=1,
+                                    clearance_cells=_cells(env, height))
+    yield ctx.compute(instructions=4 * env.window_cells ** 2)
+    _believe_answer(ctx, result)
+    return True
+
+
+@actions.primitive("check.space.at", instructions=0)
+def check_space_at(ctx, x, z, height):
+    """The free space at (x, z) itself: its cell and the `height` m above it all FREE. The answer
+    stays an empty window (no obstacle found) whose free space is that check's."""
+    env = ctx.env
+    result = ctx.belief("highest.obstacle")
+    if not isinstance(result, WindowSearchResult) or result.found or not (
+            math.isfinite(x) and math.isfinite(z) and height > 0):
+        return False
+    free, above = env.grid.free_column((float(x), float(z)), _cells(env, height))
+    yield ctx.compute(instructions=4 * (_cells(env, height) + 1))
+    _believe_answer(ctx, dataclasses.replace(result, free_over=free, free_above_m=above))
     return True

@@ -235,7 +235,7 @@ def read_answer(ctx) -> bool:
         for fact in ("mapper.free", "mapper.point", "mapper.los"):
             _drop(ctx, fact)
     else:
-        _set(ctx, "mapper.free", bool(answer.found and answer.free_over))
+        _set(ctx, "mapper.free", bool(answer.free_over))   # an empty window may report free space too
         if answer.found and env.percept is not None:
             ctx.believe("mapper.point", _point((answer.x, answer.z)))
             ctx.believe("mapper.los", env.laws.los(env.percept, (answer.x, answer.z))[0])

@@ -22,6 +22,12 @@ OCCUPIED ones as the next slice; a first sighting uses the row-run path (`_secto
 
 "logodds" mode keeps a log-odds value per cell instead and adds Elfes-style increments (see
 `LogOddsModel`), clamped, and reports states by thresholds.
+
+"evidence" mode keeps log-odds too, but spreads a beam's occupied evidence over its arc by how
+likely each arc cell is to have returned the echo (see `EvidenceModel`): the first return of a wide
+beam says that *some* cell of the arc is occupied, not that all are (Elfes 1989; Thrun, Burgard and
+Fox, Probabilistic Robotics, 2005, §9.2, on the inverse sensor model's arc; Konolige 1997). A cell
+reads OCCUPIED only once its evidence exceeds what one echo can give: several pings agreeing.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ UNKNOWN = 0
 FREE = 1
 OCCUPIED = 2
 STATE_NAMES = {UNKNOWN: "unknown", FREE: "free", OCCUPIED: "occupied"}
+MODES = ("ideal", "logodds", "evidence")  # the sensor models (module docstring)
 
 # Sector templates: the sensor's sub-cell position is snapped to a lattice of cell / _SUBCELL and the
 # beam angle to one of 1 / _ANGLE_LATTICE rad, so a template is keyed by integers. The snap moves the
@@ -85,6 +92,31 @@ class LogOddsModel:
 
 
 @dataclass(frozen=True)
+class EvidenceModel:
+    """The evidence sensor model's increments, clamps and thresholds (natural-log odds).
+
+    A pass through a cell adds `free_increment` (log(0.3/0.7) ≈ −0.85, Probabilistic Robotics'
+    l_free). An echo at range m adds to each cell i of the arc |r − m| ≤ cell/2
+    `occupied_increment` · w_i / max_j w_j with w_i = p_i · g_i: p_i the cell's current occupancy
+    probability (a cell other beams found free is an unlikely source of the echo) and
+    g_i = exp(−½ (δ_i / (beam_sigma_fraction · σφ))²) the beam's sensitivity at the cell's angle δ_i
+    off the axis (Elfes 1989's Gaussian beam pattern). The arc's most likely cell gets the full
+    increment (log(0.7/0.3) ≈ 0.85), the rest their share. A cell reads OCCUPIED at log-odds ≥
+    `occupied_threshold` — above one full increment, so one echo alone never confirms a cell —
+    FREE at ≤ `free_threshold`, UNKNOWN between; values stay in [`minimum`, `maximum`] so the map
+    can change its mind within a few pings.
+    """
+
+    occupied_increment: float = math.log(0.7 / 0.3)
+    free_increment: float = math.log(0.3 / 0.7)
+    minimum: float = -2.5
+    maximum: float = 3.5
+    occupied_threshold: float = 1.2
+    free_threshold: float = -0.4
+    beam_sigma_fraction: float = 0.5
+
+
+@dataclass(frozen=True)
 class WindowSearchResult:
     """What the window search (Fig. 6) found.
 
@@ -111,15 +143,17 @@ class OccupancyGrid:
     """An n × n occupancy grid with a scrolling origin (see the module docstring for the layout)."""
 
     def __init__(self, n: int = 500, cell: float = 0.1, origin: tuple[float, float] = (0.0, 0.0),
-                 mode: Literal["ideal", "logodds"] = "ideal",
-                 log_odds: LogOddsModel = LogOddsModel()) -> None:
+                 mode: Literal["ideal", "logodds", "evidence"] = "ideal",
+                 log_odds: LogOddsModel | EvidenceModel | None = None) -> None:
         if n < 1 or not cell > 0:
             raise ValueError("the grid needs n >= 1 cells a side and a positive cell size")
-        if mode not in ("ideal", "logodds"):
-            raise ValueError(f"mode must be 'ideal' or 'logodds', got {mode!r}")
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(map(repr, MODES))}, got {mode!r}")
         self.n = int(n)
         self.cell = float(cell)
         self.mode = mode
+        if log_odds is None:
+            log_odds = EvidenceModel() if mode == "evidence" else LogOddsModel()
         self.log_odds = log_odds
         self._x0, self._z0 = float(origin[0]), float(origin[1])
         if mode == "ideal":
@@ -178,8 +212,8 @@ class OccupancyGrid:
 
     def log_odds_values(self) -> np.ndarray:
         """A copy of the log-odds array (log-odds mode only)."""
-        if self.mode != "logodds":
-            raise ValueError("log_odds_values() needs mode='logodds'")
+        if self.mode == "ideal":
+            raise ValueError("log_odds_values() needs mode='logodds' or 'evidence'")
         return self._data.copy()
 
     def state_at(self, x: np.ndarray | float, z: np.ndarray | float) -> np.ndarray:
@@ -243,7 +277,7 @@ class OccupancyGrid:
         marks = self._beam_marks(position[0], position[1], angle, half_width, measured_range, echo,
                                  max_range)
         if marks is not None:
-            self._apply((marks,))
+            self._apply((marks,), ((float(position[0]), float(position[1]), float(angle), float(half_width)),))
 
     def update_beams(self, positions: np.ndarray, angles: np.ndarray, half_widths: np.ndarray,
                      ranges: np.ndarray, echo: np.ndarray, max_range: float | np.ndarray = 50.0) -> None:
@@ -258,16 +292,21 @@ class OccupancyGrid:
         positions = np.broadcast_to(np.asarray(positions, dtype=float).reshape(-1, 2), (n_beams, 2))
         columns = [np.broadcast_to(np.asarray(v, dtype=t), (n_beams,)).tolist()
                    for v, t in ((half_widths, float), (ranges, float), (echo, bool), (max_range, float))]
-        marks = [self._beam_marks(x, z, a, w, m, e, r)  # B is a handful of beams
-                 for (x, z), a, w, m, e, r in zip(positions.tolist(), angles.tolist(), *columns)]
-        self._apply([m for m in marks if m is not None])
+        beams = list(zip(positions.tolist(), angles.tolist(), *columns))  # B is a handful of beams
+        marks = [self._beam_marks(x, z, a, w, m, e, r) for (x, z), a, w, m, e, r in beams]
+        self._apply([m for m in marks if m is not None],
+                    [(x, z, a, w) for m, ((x, z), a, w, *_) in zip(marks, beams) if m is not None])
 
-    def _apply(self, marks) -> None:
+    def _apply(self, marks, geometry=None) -> None:
         """Write beam marks into the map: every beam's FREE cells first, then the OCCUPIED ones.
 
         A mark is ("flat", free_index, occupied_index) (flat cell indices, from a template) or
         ("box", (row_slice, col_slice), free_mask, occupied_mask or None) (from the row-run path).
+        `geometry` (evidence mode): each mark's beam as (x, z, angle, half_width).
         """
+        if self.mode == "evidence":
+            self._apply_evidence(marks, geometry)
+            return
         if self.mode == "ideal":
             for mark in marks:
                 if mark[0] == "flat":
@@ -293,16 +332,52 @@ class OccupancyGrid:
                 view += np.float32(model.occupied_increment) * mark[3]
             np.clip(view, model.minimum, model.maximum, out=view)
 
+    def _flat_marks(self, mark) -> tuple[np.ndarray, np.ndarray]:
+        """A mark's (FREE, OCCUPIED) cells as flat indices, whichever path made it."""
+        if mark[0] == "flat":
+            return np.asarray(mark[1], dtype=np.intp), np.asarray(mark[2], dtype=np.intp)
+        (rows, cols), free, occupied = mark[1], mark[2], mark[3]
+
+        def flat(mask):
+            r, c = np.nonzero(mask)
+            return (r + rows.start) * self.n + (c + cols.start)
+        return flat(free), (flat(occupied) if occupied is not None else np.zeros(0, np.intp))
+
+    def _apply_evidence(self, marks, geometry) -> None:
+        """The evidence model (`EvidenceModel`): every beam's passes first, then each echo's arc
+        weighted by how likely each of its cells is to have returned it."""
+        model = self.log_odds
+        cells = [self._flat_marks(mark) for mark in marks]
+        for free, _ in cells:
+            if free.size:
+                self._flat[free] = np.clip(self._flat[free] + np.float32(model.free_increment),
+                                           model.minimum, model.maximum)
+        for (_, arc), (px, pz, angle, half_width) in zip(cells, geometry):
+            if not arc.size:
+                continue
+            arc = np.unique(arc)
+            values = self._flat[arc].astype(float)
+            rows, cols = np.divmod(arc, self.n)
+            dx = self._x0 + (cols + 0.5) * self.cell - px
+            dz = self._z0 + (rows + 0.5) * self.cell - pz
+            off = np.angle(np.exp(1j * (np.arctan2(dx, dz) - angle)))  # off-axis angle, wrapped
+            sigma = model.beam_sigma_fraction * half_width
+            likelihood = np.exp(-0.5 * (off / sigma) ** 2) / (1.0 + np.exp(-values))
+            share = likelihood / likelihood.max()
+            self._flat[arc] = np.clip(values + model.occupied_increment * share, model.minimum,
+                                      model.maximum).astype(np.float32)
+
     def update_reading(self, position: tuple[float, float], reading, sonar) -> None:
         """Fold a `SonarReading` of a single vehicle at `position` from the `SonarArray` `sonar`."""
         half_widths = [math.radians(t.half_width_deg) for t in sonar.transducers]
         max_ranges = [float(t.max_range) for t in sonar.transducers]
         x, z = float(position[0]), float(position[1])
-        marks = [self._beam_marks(x, z, a, w, m, e, r) for a, w, m, e, r in zip(
-            np.asarray(reading.beam_angles, dtype=float).reshape(-1).tolist(), half_widths,
-            np.asarray(reading.ranges, dtype=float).reshape(-1).tolist(),
-            np.asarray(reading.echo, dtype=bool).reshape(-1).tolist(), max_ranges)]
-        self._apply([m for m in marks if m is not None])
+        beams = list(zip(np.asarray(reading.beam_angles, dtype=float).reshape(-1).tolist(), half_widths,
+                         np.asarray(reading.ranges, dtype=float).reshape(-1).tolist(),
+                         np.asarray(reading.echo, dtype=bool).reshape(-1).tolist(), max_ranges))
+        marks = [self._beam_marks(x, z, a, w, m, e, r) for a, w, m, e, r in beams]
+        self._apply([m for m in marks if m is not None],
+                    [(x, z, a, w) for m, (a, w, *_) in zip(marks, beams) if m is not None])
 
     def sector_cells(self, position: tuple[float, float], angle: float, half_width: float,
                      measured_range: float, echo: bool = True, max_range: float = 50.0
@@ -601,6 +676,14 @@ class OccupancyGrid:
         x, z = self.center_of(row, col)
         return WindowSearchResult(True, float(x), float(z), row, col, free_over,
                                   free_cells * self.cell, **counts)
+
+    def free_column(self, point_xz: tuple[float, float], cells: int) -> tuple[bool, float]:
+        """(the cell holding `point_xz` and the `cells` cells above it are all FREE, the height (m)
+        of the FREE run from that cell up, counted up to that many cells): the free space at a point
+        where no obstacle is (an empty window's origin)."""
+        row, col = (int(v) for v in self.cell_of(*point_xz))
+        free, run = self._free_above(row + 1, col, cells + 1)
+        return free, max(0, run - 1) * self.cell
 
     def _free_above(self, row: int, col: int, height: int) -> tuple[bool, int]:
         """(all `height` cells above (row, col) are FREE, how many consecutive FREE cells above)."""

@@ -266,3 +266,25 @@ def tank_array(configuration: int, half_width_deg: float = DEFAULT_HALF_WIDTH_DE
     if configuration not in layouts:
         raise ValueError(f"tank sonar configuration must be 1, 2 or 3, got {configuration!r}")
     return SonarArray(layouts[configuration], rays_per_beam, miss_model or SpecularMissModel())
+
+
+# ------------------------------------------------------------------------------ range gating
+
+def ceiling_range(height: np.ndarray | float, angle: np.ndarray | float,
+                  half_width: np.ndarray | float) -> np.ndarray:
+    """The shortest range at which any ray of a beam meets a horizontal plane `height` m above the
+    sensor (a sea surface or a tank side at a known depth): inf when no ray of the beam points up.
+
+    `angle` is the beam axis's world angle a + θ (rad, from the downward vertical toward +x),
+    `half_width` σφ (rad). A ray at world angle φ climbs at −cos φ per metre of range, so it meets
+    the plane at height / (−cos φ); the beam's steepest-climbing ray is the one nearest straight up
+    (φ = π) within [angle − σφ, angle + σφ]. A beam echo at or beyond this range may have come from
+    the plane rather than the bed: the range gate real sounders apply from the measured depth.
+    """
+    angle = np.asarray(angle, dtype=float)
+    half_width = np.asarray(half_width, dtype=float)
+    off = np.abs(np.mod(angle, 2.0 * math.pi) - math.pi)  # |φ − π|, wrapped to [0, π]
+    climb = -np.cos(np.pi - np.maximum(off - half_width, 0.0))  # −cos of the ray nearest straight up
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gate = np.where(climb > 1e-9, np.maximum(np.asarray(height, dtype=float), 0.0) / climb, np.inf)
+    return gate

@@ -703,6 +703,7 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
     from aop.agents.cooperative import BeamLayout, TerrainFollowingPilot
     from aop.agents.mapper import MapperEnvironment
     from aop.agents.pilot import PilotEnvironment
+    from aop.agents.sonar import SonarEnvironment
     from aop.plants.grid import OccupancyGrid
     from aop.plants.vehicle import trim_condition
     from aop.runtime import HIGH, Kernel, after, halt
@@ -727,6 +728,12 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
 
     environments: dict[str, Any] = {}
     command_channel = None
+    # the sonar operator gates the echoes of the known ceiling (agents/sonar.py)
+    nav = scenario.navigation
+    environments["sonar"] = SonarEnvironment(
+        "solid" if terrain.ceiling_solid else "surface", terrain.ceiling,
+        np.radians([t.half_width_deg for t in world.sonar.transducers]), nav.depth_noise_std_m,
+        math.radians(nav.pitch_noise_std_deg), scenario.sonar.noise_std_m)
     if "pilot" in scenario.agents:
         try:
             layout = BeamLayout.from_angles(scenario.sonar.beams_deg)

@@ -1,0 +1,130 @@
+"""Measure what the echo gating and the grid's sensor model do, on the corpus and in the tank.
+
+    python scripts/measure_echoes.py                       # every group, the scenarios' own mapper mode
+    python scripts/measure_echoes.py --mode ideal          # the same with [mapper] mode = "ideal"
+    python scripts/measure_echoes.py --groups tank7 --seeds 0-19 --workers 2 --csv rows.csv
+
+Groups: `coop` / `pursuit` — sim-steep-cooperative / sim-steep-pursuit over the 18 vehicle
+profiles `corpus:vehicle/*-[12]`, whole courses; `tank7` / `tank8` — tank tests 7 and 8 on the
+bundled tank. Prints, per group, the runs, collisions, runs with time at the surface (and the
+seconds), the altitude p50 / p95 against z0 (the share of runs with p50 within ±25 % of z0 and p95
+below 2·z0), and for the tank the runs whose path enters the valley (scripts/make_experiments.py's
+`valley_entry_depth`: deeper than floor − z0 over it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts"))
+
+PROFILES = "corpus:vehicle/*-[12]"
+GROUPS = {
+    "coop": ("sim-steep-cooperative", PROFILES),
+    "pursuit": ("sim-steep-pursuit", PROFILES),
+    "tank7": ("tank-test7", None),
+    "tank8": ("tank-test8", None),
+}
+
+
+def _seeds(text: str) -> list[int]:
+    lo, _, hi = text.partition("-")
+    return list(range(int(lo), int(hi or lo) + 1))
+
+
+def jobs(groups: list[str], seeds: list[int], tank_seeds: list[int], mode: str | None) -> list[tuple]:
+    from aop import sweep
+    from aop.scenario import load
+
+    out = []
+    for group in groups:
+        name, terrains = GROUPS[group]
+        scenario = load(name)
+        overrides: dict[str, Any] = {}
+        if terrains is not None:
+            overrides["duration_s"] = "course"
+        if mode is not None:
+            overrides["mapper.mode"] = mode
+        if overrides:
+            scenario = scenario.with_overrides(overrides)
+        plan = sweep.plan(scenario, seeds=seeds if terrains else tank_seeds,
+                          terrains=None if terrains is None else [terrains])
+        out.extend((group, spec) for spec in plan)
+    return out
+
+
+def measure(job: tuple) -> dict[str, Any]:
+    from make_experiments import valley_entry_depth
+
+    from aop.scenario.runner import run_scenario
+
+    group, spec = job
+    scenario = spec.load()
+    result = run_scenario(scenario)
+    s = result.summary
+    traj = result.trajectory
+    valley = valley_entry_depth(result.built.world.terrain, traj["x"], traj["z"], scenario.guidance.z0_m)
+    return {"group": group, "seed": spec.seed, "terrain": str(spec.terrain or ""), "z0": scenario.guidance.z0_m,
+            "collided": bool(s["collided"]), "min_clearance_m": s["min_clearance_m"],
+            "surface_time_s": float(s["surface_time_s"]), "p50": s["altitude_p50_m"], "p95": s["altitude_p95_m"],
+            "reversals": s["pitch_reversals"],
+            "enters_valley": None if valley is None else bool(valley[0] > valley[1])}
+
+
+def report(rows: list[dict[str, Any]]) -> None:
+    print("| group | runs | collided | surfaced (runs / s) | p50 median | p95 median | p50 within ±25 % z0 "
+          "| p95 < 2 z0 | enters valley |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for group in GROUPS:
+        g = [r for r in rows if r["group"] == group]
+        if not g:
+            continue
+        n = len(g)
+        surf = [r for r in g if r["surface_time_s"] > 0]
+        within = sum(abs(r["p50"] - r["z0"]) <= 0.25 * r["z0"] for r in g)
+        below = sum(r["p95"] < 2 * r["z0"] for r in g)
+        valley = [r["enters_valley"] for r in g if r["enters_valley"] is not None]
+        print(f"| {group} | {n} | {sum(r['collided'] for r in g)} | {len(surf)} / "
+              f"{sum(r['surface_time_s'] for r in g):.1f} | {statistics.median(r['p50'] for r in g):.2f} | "
+              f"{statistics.median(r['p95'] for r in g):.2f} | {within}/{n} | {below}/{n} | "
+              f"{f'{sum(valley)}/{len(valley)}' if valley else '-'} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--groups", default=",".join(GROUPS), help="comma-separated: " + ", ".join(GROUPS))
+    parser.add_argument("--seeds", default="0-2", help="seeds of the corpus groups (A-B)")
+    parser.add_argument("--tank-seeds", default="0-19", help="seeds of the tank groups (A-B)")
+    parser.add_argument("--mode", default=None, help="override [mapper] mode (ideal, logodds, evidence)")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--csv", default=None, help="also write the rows to this CSV")
+    args = parser.parse_args(argv)
+    groups = [g for g in args.groups.split(",") if g]
+    unknown = [g for g in groups if g not in GROUPS]
+    if unknown:
+        print(f"error: unknown group(s) {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    plan = jobs(groups, _seeds(args.seeds), _seeds(args.tank_seeds), args.mode)
+    if args.workers > 1:
+        with ProcessPoolExecutor(args.workers) as pool:
+            rows = list(pool.map(measure, plan))
+    else:
+        rows = [measure(job) for job in plan]
+    if args.csv:
+        with open(args.csv, "w", newline="") as out:
+            writer = csv.DictWriter(out, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    report(rows)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
