@@ -98,10 +98,13 @@ class EvidenceModel:
     A pass through a cell adds `free_increment` (log(0.3/0.7) ≈ −0.85, Probabilistic Robotics'
     l_free). An echo at range m adds to each cell i of the arc |r − m| ≤ cell/2
     `occupied_increment` · w_i / max_j w_j with w_i = p_i · g_i: p_i the cell's current occupancy
-    probability (a cell other beams found free is an unlikely source of the echo) and
-    g_i = exp(−½ (δ_i / (beam_sigma_fraction · σφ))²) the beam's sensitivity at the cell's angle δ_i
-    off the axis (Elfes 1989's Gaussian beam pattern). The arc's most likely cell gets the full
-    increment (log(0.7/0.3) ≈ 0.85), the rest their share. A cell reads OCCUPIED at log-odds ≥
+    probability (a cell other pings found free is an unlikely source of the echo) and g_i the
+    beam's sensitivity at the cell's angle δ_i off the axis. With `beam_sigma_fraction` None (the
+    default) g_i = 1: the sounders of plants/sonar.py report the first return of a uniform fan, so
+    the nearest surface anywhere in the beam makes the echo, on the axis or at an edge; a number s
+    gives Elfes 1989's Gaussian pattern g_i = exp(−½ (δ_i / (s · σφ))²) for a sounder whose echo
+    strength falls off the axis. The arc's most likely cell gets the full increment
+    (log(0.7/0.3) ≈ 0.85), the rest their share. A cell reads OCCUPIED at log-odds ≥
     `occupied_threshold` — above one full increment, so one echo alone never confirms a cell —
     FREE at ≤ `free_threshold`, UNKNOWN between; values stay in [`minimum`, `maximum`] so the map
     can change its mind within a few pings.
@@ -113,7 +116,7 @@ class EvidenceModel:
     maximum: float = 3.5
     occupied_threshold: float = 1.2
     free_threshold: float = -0.4
-    beam_sigma_fraction: float = 0.5
+    beam_sigma_fraction: float | None = None
 
 
 @dataclass(frozen=True)
@@ -357,12 +360,13 @@ class OccupancyGrid:
                 continue
             arc = np.unique(arc)
             values = self._flat[arc].astype(float)
-            rows, cols = np.divmod(arc, self.n)
-            dx = self._x0 + (cols + 0.5) * self.cell - px
-            dz = self._z0 + (rows + 0.5) * self.cell - pz
-            off = np.angle(np.exp(1j * (np.arctan2(dx, dz) - angle)))  # off-axis angle, wrapped
-            sigma = model.beam_sigma_fraction * half_width
-            likelihood = np.exp(-0.5 * (off / sigma) ** 2) / (1.0 + np.exp(-values))
+            likelihood = 1.0 / (1.0 + np.exp(-values))       # p_i: the cell's occupancy now
+            if model.beam_sigma_fraction is not None:         # g_i: the beam pattern
+                rows, cols = np.divmod(arc, self.n)
+                dx = self._x0 + (cols + 0.5) * self.cell - px
+                dz = self._z0 + (rows + 0.5) * self.cell - pz
+                off = np.angle(np.exp(1j * (np.arctan2(dx, dz) - angle)))  # off-axis angle, wrapped
+                likelihood *= np.exp(-0.5 * (off / (model.beam_sigma_fraction * half_width)) ** 2)
             share = likelihood / likelihood.max()
             self._flat[arc] = np.clip(values + model.occupied_increment * share, model.minimum,
                                       model.maximum).astype(np.float32)

@@ -9,7 +9,8 @@ profiles `corpus:vehicle/*-[12]`, whole courses; `tank7` / `tank8` — tank test
 bundled tank. Prints, per group, the runs, collisions, runs with time at the surface (and the
 seconds), the altitude p50 / p95 against z0 (the share of runs with p50 within ±25 % of z0 and p95
 below 2·z0), and for the tank the runs whose path enters the valley (scripts/make_experiments.py's
-`valley_entry_depth`: deeper than floor − z0 over it).
+`valley_entry_depth`: deeper than floor − z0 over it); `tank6-corpus` / `tank7-corpus` — tests 6
+and 7 over the 12 tank courses of the corpus, whole courses.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ GROUPS = {
     "pursuit": ("sim-steep-pursuit", PROFILES),
     "tank7": ("tank-test7", None),
     "tank8": ("tank-test8", None),
+    "tank6-corpus": ("tank-test6", "corpus:tank"),
+    "tank7-corpus": ("tank-test7", "corpus:tank"),
 }
 
 

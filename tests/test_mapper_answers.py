@@ -1,0 +1,55 @@
+"""The mapper's answers in a running system (agents/mapper.aop): a reference the map no longer
+supports is moved onto the obstacle under it, and an empty window is not "no free space"."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from aop.scenario import load
+from aop.scenario.runner import run_scenario
+
+
+@pytest.fixture(scope="module")
+def tank7_events(tmp_path_factory):
+    """Tank test 7 at seed 1 (the steered beam's survey over the highest hill), 40 s."""
+    path = tmp_path_factory.mktemp("t7") / "t.jsonl"
+    run_scenario(load("tank-test7").with_overrides({"seed": 1, "duration_s": 40.0}), trace_path=path)
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def _mapper_beliefs_before(events, index):
+    """The mapper's latest belief of each fact before event `index`."""
+    out = {}
+    for e in events[:index]:
+        if e["kind"] == "belief" and e["agent"] == "mapper" and isinstance(e["fact"], str):
+            out[e["fact"]] = e["value"]
+    return out
+
+
+def test_a_cleared_reference_is_searched_again_downward_and_moves_onto_the_top(tank7_events):
+    events = tank7_events
+    unders = [i for i, e in enumerate(events) if e["kind"] == "action" and e.get("action") == "search.under"]
+    assert unders, "the survey over the hill clears a reference point at least once"
+    for i in unders:
+        held = _mapper_beliefs_before(events, i)
+        # the program's condition: the point's window held nothing and its own cell is water
+        assert held["window.obstacle"] == "none" and held["window.origin"] == "free"
+        x, z, _ = events[i]["args"]
+        answer = next(e["value"] for e in events[i:] if e["kind"] == "belief" and e["agent"] == "mapper"
+                      and e["fact"] == "highest.obstacle")
+        if answer["found"]:
+            assert answer["z"] >= z - 1e-9                   # moved down (deeper), never up
+    searches = [i for i, e in enumerate(events) if e["kind"] == "action" and e.get("action") == "search.window"]
+    assert len(searches) > len(unders)                     # a supported point is not searched again
+
+
+def test_an_empty_window_is_reported_unknown_not_occupied(tank7_events):
+    spaces, empty = {}, []
+    for e in tank7_events:
+        if e["kind"] == "belief" and e["agent"] == "mapper" and e["fact"] in ("window.obstacle", "window.space"):
+            spaces[e["fact"]] = e["value"]
+            if e["fact"] == "window.space" and spaces.get("window.obstacle") == "none":
+                empty.append(e["value"])
+    assert empty and set(empty) <= {"unknown", "free"}
