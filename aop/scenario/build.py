@@ -538,6 +538,21 @@ class _SonarModelParams:
     floor: float = 0.0
 
 
+def _grid_model(scenario: Scenario):
+    """The `[mapper] params` as the grid's log-odds model (plants/grid.py `LogOddsModel` or
+    `EvidenceModel`), or None (the mode's defaults)."""
+    from aop.plants.grid import EvidenceModel, LogOddsModel
+
+    m = scenario.mapper
+    params = dict(m.params)
+    model = {"logodds": LogOddsModel, "evidence": EvidenceModel}.get(m.mode)
+    if model is None:
+        if params:
+            raise _problem(scenario, ("mapper", "params"), "the ideal sensor of eq. 20 takes no parameters")
+        return None
+    return model(**_split_params(scenario, ("mapper", "params"), params, model)[0])
+
+
 def _make_sonar(scenario: Scenario) -> tuple[SonarArray, int, TransducerMotor | None]:
     """The echo sounders in the scenario's beam order, the index of the steerable one (−1) and its motor."""
     section = scenario.sonar
@@ -757,7 +772,7 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = ()) -> 
             **({"stale_s": scenario.agents["pilot"].stale_s} if scenario.agents["pilot"].stale_s is not None else {}))
     if "mapper" in scenario.agents:
         m = scenario.mapper
-        grid = OccupancyGrid(m.cells, m.cell_m, mode=m.mode)
+        grid = OccupancyGrid(m.cells, m.cell_m, mode=m.mode, log_odds=_grid_model(scenario))
         side = m.cells * m.cell_m
         x, z = world.position
         grid.scroll_to((x - 0.3 * side, z - 0.35 * side))
