@@ -81,6 +81,18 @@ def measure(job: tuple) -> dict[str, Any]:
             "enters_valley": None if valley is None else bool(valley[0] > valley[1])}
 
 
+def _read(path: str) -> list[dict[str, Any]]:
+    """The rows of a CSV this script wrote, typed again."""
+    def value(key: str, text: str) -> Any:
+        if key in ("group", "terrain"):
+            return text
+        if text in ("True", "False"):
+            return text == "True"
+        return None if text == "" else float(text)
+    with open(path, newline="") as f:
+        return [{k: value(k, v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
 def report(rows: list[dict[str, Any]]) -> None:
     print("| group | runs | collided | surfaced (runs / s) | p50 median | p95 median | p50 within ±25 % z0 "
           "| p95 < 2 z0 | enters valley |")
@@ -108,23 +120,37 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mode", default=None, help="override [mapper] mode (ideal, logodds, evidence)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--csv", default=None, help="also write the rows to this CSV")
+    parser.add_argument("--report", default=None, metavar="CSV", help="only print the table of a CSV written before")
     args = parser.parse_args(argv)
+    if args.report:
+        report(_read(args.report))
+        return 0
     groups = [g for g in args.groups.split(",") if g]
     unknown = [g for g in groups if g not in GROUPS]
     if unknown:
         print(f"error: unknown group(s) {', '.join(unknown)}", file=sys.stderr)
         return 2
     plan = jobs(groups, _seeds(args.seeds), _seeds(args.tank_seeds), args.mode)
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as pool:
-            rows = list(pool.map(measure, plan))
-    else:
-        rows = [measure(job) for job in plan]
-    if args.csv:
-        with open(args.csv, "w", newline="") as out:
-            writer = csv.DictWriter(out, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+    rows = []
+    out = open(args.csv, "w", newline="") if args.csv else None
+    writer = None
+    try:
+        if args.workers > 1:
+            pool = ProcessPoolExecutor(args.workers)
+            results = pool.map(measure, plan)
+        else:
+            results = map(measure, plan)
+        for row in results:            # each row written as it comes: a long sweep can be read early
+            rows.append(row)
+            if out is not None:
+                if writer is None:
+                    writer = csv.DictWriter(out, fieldnames=list(row))
+                    writer.writeheader()
+                writer.writerow(row)
+                out.flush()
+    finally:
+        if out is not None:
+            out.close()
     report(rows)
     return 0
 

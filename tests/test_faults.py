@@ -226,6 +226,15 @@ actions = Actions("sonar")
 def read_echo_sounders(ctx):
     while True:                        # never completes: charges CPU for ever
         yield ctx.compute(instructions=1000)
+
+# the rest of sonar.aop's actions (the echo gate), never reached
+@actions.primitive("classify.echoes")
+def classify_echoes(ctx):
+    return False
+
+@actions.primitive("reject.echoes")
+def reject_echoes(ctx, kind):
+    return False
 '''
 
 
