@@ -9,11 +9,11 @@
 - `search.window(x, z, height)`: the Fig. 6 window search from the point mapper.aop takes from the
   pilot's `reference.coordinates`, with the height of free space wanted over the obstacle (the
   pilot's margin z0: "enough free space"); believes `highest.obstacle` (the whole
-  `WindowSearchResult`), `window.obstacle`, `window.space` and `window.origin` (the state of
-  the point's own cell), from which mapper.aop derives `clearance`;
+  `WindowSearchResult`), `window.obstacle` and `window.space`, from which mapper.aop derives
+  `clearance`;
 - `search.under(x, z, height)`: the same search in the window extending down from the point, and
   `check.space.at(x, z, height)`: the free space at the point itself — what mapper.aop does with
-  a point the map no longer supports (its cell FREE, no obstacle near it).
+  a point the map no longer supports (no occupied cell near it in its window).
 
 The grid lives in the agent's environment (`MapperEnvironment`), the mapper's own memory.
 """
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aop.plants.grid import STATE_NAMES, OccupancyGrid, WindowSearchResult
+from aop.plants.grid import OccupancyGrid, WindowSearchResult
 from aop.runtime.bindings import Actions
 
 from .sonar import believed_data
@@ -121,7 +121,6 @@ def search_window(ctx, x, z, height):
                                     clearance_cells=_cells(env, height))
     yield ctx.compute(instructions=4 * env.window_cells ** 2)
     _believe_answer(ctx, result)
-    ctx.believe("window.origin", STATE_NAMES[int(env.grid.state_at(float(x), float(z)))])
     return True
 
 

@@ -34,8 +34,8 @@ def test_a_cleared_reference_is_searched_again_downward_and_moves_onto_the_top(t
     assert unders, "the survey over the hill clears a reference point at least once"
     for i in unders:
         held = _mapper_beliefs_before(events, i)
-        # the program's condition: the point's window held nothing and its own cell is water
-        assert held["window.obstacle"] == "none" and held["window.origin"] == "free"
+        # the program's condition: the point's window held no obstacle near it
+        assert held["window.obstacle"] == "none"
         x, z, _ = events[i]["args"]
         answer = next(e["value"] for e in events[i:] if e["kind"] == "belief" and e["agent"] == "mapper"
                       and e["fact"] == "highest.obstacle")
@@ -43,6 +43,9 @@ def test_a_cleared_reference_is_searched_again_downward_and_moves_onto_the_top(t
             assert answer["z"] >= z - 1e-9                   # moved down (deeper), never up
     searches = [i for i, e in enumerate(events) if e["kind"] == "action" and e.get("action") == "search.window"]
     assert len(searches) > len(unders)                     # a supported point is not searched again
+    answered = [e for e in events if e["kind"] == "send" and e["msg"]["from"] == "mapper"
+                and e["msg"]["content"][0] == "highest.obstacle"]
+    assert len(answered) == len(searches)                  # one answer a query, moved or not
 
 
 def test_an_empty_window_is_reported_unknown_not_occupied(tank7_events):
