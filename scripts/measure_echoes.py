@@ -76,7 +76,8 @@ def measure(job: tuple) -> dict[str, Any]:
     valley = valley_entry_depth(result.built.world.terrain, traj["x"], traj["z"], scenario.guidance.z0_m)
     return {"group": group, "seed": spec.seed, "terrain": str(spec.terrain or ""), "z0": scenario.guidance.z0_m,
             "collided": bool(s["collided"]), "min_clearance_m": s["min_clearance_m"],
-            "surface_time_s": float(s["surface_time_s"]), "p50": s["altitude_p50_m"], "p95": s["altitude_p95_m"],
+            "surface_time_s": float(s["surface_time_s"]), "mean_altitude_m": s["mean_altitude_m"],
+            "p50": s["altitude_p50_m"], "p95": s["altitude_p95_m"],
             "reversals": s["pitch_reversals"],
             "enters_valley": None if valley is None else bool(valley[0] > valley[1])}
 
