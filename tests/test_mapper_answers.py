@@ -4,6 +4,7 @@ supports is moved onto the obstacle under it, and an empty window is not "no fre
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -11,11 +12,22 @@ from aop.scenario import load
 from aop.scenario.runner import run_scenario
 
 
+MAPPER = Path(__file__).resolve().parents[1] / "agents" / "mapper.aop"
+
+
 @pytest.fixture(scope="module")
 def tank7_events(tmp_path_factory):
-    """Tank test 7 at seed 1 (the steered beam's survey over the highest hill), 40 s."""
-    path = tmp_path_factory.mktemp("t7") / "t.jsonl"
-    run_scenario(load("tank-test7").with_overrides({"seed": 1, "duration_s": 40.0}), trace_path=path)
+    """Tank test 7 at seed 1 (the steered beam's survey over the highest hill), 40 s, with the
+    mapper's program set to move a point the map no longer supports."""
+    folder = tmp_path_factory.mktemp("t7")
+    text = MAPPER.read_text(encoding="utf-8")
+    assert "B(unsupported.point, keep)" in text
+    program = folder / "mapper.aop"
+    program.write_text(text.replace("B(unsupported.point, keep)", "B(unsupported.point, move)"), encoding="utf-8")
+    path = folder / "t.jsonl"
+    scenario = load("tank-test7").with_overrides({"seed": 1, "duration_s": 40.0,
+                                                  "agents.mapper.program": str(program)})
+    run_scenario(scenario, trace_path=path)
     return [json.loads(line) for line in path.read_text().splitlines()]
 
 
