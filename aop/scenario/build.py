@@ -538,6 +538,21 @@ class _SonarModelParams:
     floor: float = 0.0
 
 
+def _grid_model(scenario: Scenario):
+    """The `[mapper] params` as the grid's log-odds model (plants/grid.py `LogOddsModel` or
+    `EvidenceModel`), or None (the mode's defaults)."""
+    from aop.plants.grid import EvidenceModel, LogOddsModel
+
+    m = scenario.mapper
+    params = dict(m.params)
+    model = {"logodds": LogOddsModel, "evidence": EvidenceModel}.get(m.mode)
+    if model is None:
+        if params:
+            raise _problem(scenario, ("mapper", "params"), "the ideal sensor of eq. 20 takes no parameters")
+        return None
+    return model(**_split_params(scenario, ("mapper", "params"), params, model)[0])
+
+
 def _make_sonar(scenario: Scenario) -> tuple[SonarArray, int, TransducerMotor | None]:
     """The echo sounders in the scenario's beam order, the index of the steerable one (−1) and its motor."""
     section = scenario.sonar
@@ -715,6 +730,7 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = (), sch
     from aop.agents.cooperative import BeamLayout, TerrainFollowingPilot
     from aop.agents.mapper import MapperEnvironment
     from aop.agents.pilot import PilotEnvironment
+    from aop.agents.sonar import SonarEnvironment
     from aop.plants.grid import OccupancyGrid
     from aop.plants.vehicle import trim_condition
     from aop.runtime import HIGH, Kernel, after, halt
@@ -739,6 +755,12 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = (), sch
 
     environments: dict[str, Any] = {}
     command_channel = None
+    # the sonar operator gates the echoes of the known ceiling (agents/sonar.py)
+    nav = scenario.navigation
+    environments["sonar"] = SonarEnvironment(
+        "solid" if terrain.ceiling_solid else "surface", terrain.ceiling,
+        np.radians([t.half_width_deg for t in world.sonar.transducers]), nav.depth_noise_std_m,
+        math.radians(nav.pitch_noise_std_deg), scenario.sonar.noise_std_m)
     if "pilot" in scenario.agents:
         try:
             layout = BeamLayout.from_angles(scenario.sonar.beams_deg)
@@ -762,7 +784,7 @@ def build(scenario: Scenario, trace: Any = None, faults: Sequence[str] = (), sch
             **({"stale_s": scenario.agents["pilot"].stale_s} if scenario.agents["pilot"].stale_s is not None else {}))
     if "mapper" in scenario.agents:
         m = scenario.mapper
-        grid = OccupancyGrid(m.cells, m.cell_m, mode=m.mode)
+        grid = OccupancyGrid(m.cells, m.cell_m, mode=m.mode, log_odds=_grid_model(scenario))
         side = m.cells * m.cell_m
         x, z = world.position
         grid.scroll_to((x - 0.3 * side, z - 0.35 * side))
