@@ -257,8 +257,6 @@ def test_the_claims_use_the_scenarios_reference_altitudes():
 
 # ------------------------------------------------------------------ test 7: the survey's mechanism
 
-@pytest.mark.xfail(strict=True, reason="not reproduced: the map seldom reports z0 of free space over "
-                   "the hill's (ideal-sensor) top before the carriage climbs (docs/experiments.md)")
 def test_tank_test7_survey_ends_when_enough_free_space_is_reported():
     """§7: "the search for free spaces is activated and finishes as soon as enough free spaces are
     found", and the beam "returns to the original direction after enough free space is reported by

@@ -39,7 +39,8 @@ def test_a_program_over_limits_program_bytes_is_a_located_error_before_it_is_rea
     status = main(["run", str(scenario), "--duration", "1", "--no-progress"])
     err = capsys.readouterr().err
     assert status == 2 and "Traceback" not in err
-    assert f"s.toml:82: error: agents.pilot.program: {big} is {big.stat().st_size} bytes, more than " \
+    line = 1 + scenario.read_text(encoding="utf-8").splitlines().index(f'program = "{big}"')
+    assert f"s.toml:{line}: error: agents.pilot.program: {big} is {big.stat().st_size} bytes, more than " \
            f"limits.program_bytes (1000000)" in err
     # the limit is the scenario's to set; raised, the same program runs
     raised = _scenario_with_pilot(tmp_path, big, "\n[limits]\nprogram_bytes = 2000000\n")
