@@ -218,8 +218,11 @@ def _track_beams(env: PilotEnvironment, data: Any) -> None:
         env.down_misses.append(float(data.time))
     while env.down_misses and data.time - env.down_misses[0] > env.stale_s:
         env.down_misses.pop(0)
+    gated = getattr(data, "gated", ())
     for i in layout.fan_indices:
         rng, echo = float(data.ranges[i]), bool(data.echo[i])
+        if gated and math.isfinite(gated[i]):   # an echo the sonar operator gated out is still
+            rng, echo = float(gated[i]), True  # the transducer's reading: frozen if it repeats
         run = env.beam_runs.get(i)
         if run is None or run[2] != echo or (echo and run[1] != rng):
             env.beam_runs[i] = (float(data.time), rng, echo)

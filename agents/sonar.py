@@ -139,11 +139,13 @@ def reject_echoes(ctx, kind) -> bool:
     if env is None or data is None or kind not in (SURFACE, SIDE) or kind not in env.classes:
         return False
     ranges, echo, max_range = list(data.ranges), list(data.echo), list(data.max_range)
+    gated = list(data.gated) if data.gated else [math.nan] * len(ranges)
     for i, c in enumerate(env.classes):
         if c == kind and echo[i]:
             echo[i] = False
+            gated[i] = float(ranges[i])      # the pilot still tells a stuck transducer by it
             ranges[i] = float(data.max_range[i])
             max_range[i] = float(max(0.0, min(env.gates[i], data.max_range[i])))
     ctx.believe("data", dataclasses.replace(data, ranges=tuple(ranges), echo=tuple(echo),
-                                            max_range=tuple(max_range)))
+                                            max_range=tuple(max_range), gated=tuple(gated)))
     return True

@@ -78,7 +78,10 @@ def test_a_downward_beam_dropout_is_survived_everywhere():
 
 @pytest.mark.parametrize("scenario, label, guarded", [("tank-test4", "pilot killed", True),
                                                       ("tank-test6", "combined", True),
-                                                      ("tank-test4", "pilot killed", False)])
+                                                      ("tank-test4", "pilot killed", False),
+                                                      # the steered beam stuck on an echo the sonar
+                                                      # operator gates out (the far side) is still stuck
+                                                      ("tank-test7", "beam 90 stuck", True)])
 def test_a_few_cells_match_a_fresh_run(scenario, label, guarded):
     column = [name for name, _ in table.FAULTS].index(label)
     fresh = table.measure(scenario, table.FAULTS[column][1], guarded).render()

@@ -211,6 +211,7 @@ class SonarData:
     without echo), `echo`, `mount_deg` (body angle, the motor's actual angle for a steerable beam),
     `max_range`; and the navigation estimate at the ping (`x`, `z` m, `theta` rad, `q` rad/s,
     `z_rate` m/s) — the estimate, never the truth: the agents see what the vehicle's sensors see.
+    `gated`: set by the sonar operator (agents/sonar.py, reject.echoes), never by the driver.
     """
 
     time: float
@@ -223,6 +224,9 @@ class SonarData:
     theta: float
     q: float
     z_rate: float
+    # per beam, the echo range the sonar operator's gate took out (NaN where it took none; empty
+    # when it took none): kept so that a transducer stuck on a gated echo is still seen as stuck
+    gated: tuple[float, ...] = ()
 
     def to_trace(self) -> dict:
         """The ping as the trace shows it (computed once: a ping is traced several times)."""
@@ -238,7 +242,7 @@ class SonarData:
     def payload_bytes(self) -> int:
         """Wire size: one REAL64 per number, one byte per echo flag (links.payload_bytes' rules)."""
         beams = len(self.ranges)
-        return 8 * 6 + beams * (8 + 1 + 8 + 8) + 4 * 4
+        return 8 * 6 + beams * (8 + 1 + 8 + 8) + 4 * 4 + 8 * len(self.gated)
 
 
 def _r(value: float) -> float:
