@@ -158,3 +158,12 @@ def test_an_agent_asking_itself_waits_on_itself():
     kernel.spawn(selfish(), "a.control", processor="t0")
     assert kernel.run(until=10.0).reason is StopReason.STOPPED
     assert [w[:2] for w in bus.now_waits.found.waits] == [("a", "a")]
+
+
+def test_aop_verify_reports_a_mutual_wait_as_a_deadlock(tmp_path, capsys):
+    path = _program(tmp_path, ASKER.format(name="a", other="b", at=0.5, timeout="100")
+                    + ASKER.format(name="b", other="a", at=0.5, timeout="100"))
+    status = main(["verify", str(path), "--until", "2", "--no-progress"])
+    out = capsys.readouterr()
+    assert status == 1, out.err
+    assert "mutual wait" in out.out + out.err and "Traceback" not in out.err

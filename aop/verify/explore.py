@@ -161,7 +161,10 @@ class Explorer:
                 if result.reason is StopReason.DEADLOCK:
                     violation = Violation("deadlock", kernel.now, result.message)
                     break
-                if result.reason is StopReason.STOPPED:      # a vehicle's collision or end of course
+                if result.reason is StopReason.STOPPED:      # a vehicle's end, or a mutual wait
+                    waits = getattr(getattr(system, "bus", None), "now_waits", None)
+                    if waits is not None and waits.found is not None:
+                        violation = Violation("deadlock", kernel.now, str(waits.found))
                     break
                 if monitor.check(kernel.now) is not None and stop_on_violation:
                     break
