@@ -8,7 +8,7 @@
 
 The sweeps (GROUPS below) are plans of the sweep library (`aop.sweep.plan`): the bundled scenarios
 over noise seeds 0-19 on their own terrains, and tf1 / pursuit / cooperative and the eight tank tests
-over a declared subset of the terrain corpus (one profile of every kind, seeds 0-4), whole courses
+over a declared subset of the terrain corpus (one profile of every kind, seeds 0-19), whole courses
 (`duration_s = "course"`); `--full` runs every corpus profile at seeds 0-19 instead (FULL_GROUPS)
 into docs/data/experiments-full.csv. Each run's row is the sweep's row (`aop.sweep.results.ok_row`)
 plus measures read from the run's true path that the summary does not hold (PATH_COLUMNS, below).
@@ -47,10 +47,10 @@ LAWS = ["sim-steep-tf1", "sim-steep-pursuit", "sim-steep-cooperative"]
 TANK = [f"tank-test{i}" for i in range(1, 9)]
 SEEDS = tuple(range(20))
 # The page's corpus subset: every kind of the corpus manifest once, its first (shortest) profile —
-# the 500 m vehicle courses and the 30 m tank courses — at seeds 0-4, whole courses: breadth over
+# the 500 m vehicle courses and the 30 m tank courses — at seeds 0-19, whole courses: breadth over
 # kinds first. What one more seed costs is on the page (render_plan); every profile at seeds 0-19
 # is the `--full` plan (FULL_GROUPS).
-CORPUS_SEEDS = (0, 1, 2, 3, 4)
+CORPUS_SEEDS = tuple(range(20))
 VEHICLE_PROFILES = "corpus:vehicle/*-1"
 TANK_PROFILES = "corpus:tank/*-1"
 Z0_SIM, Z0_TANK = 10.0, 3.0                  # the bundled scenarios' guidance.z0_m
@@ -72,9 +72,9 @@ class Group:
 GROUPS = [
     Group("sim", "bundled terrains, seeds 0-19", SIM, SEEDS),
     Group("tank", "bundled tank, seeds 0-19", TANK, SEEDS),
-    Group("corpus-vehicle", "corpus, one 500 m profile of each vehicle kind, whole courses, seeds 0-4",
+    Group("corpus-vehicle", "corpus, one 500 m profile of each vehicle kind, whole courses, seeds 0-19",
           LAWS, CORPUS_SEEDS, VEHICLE_PROFILES, "course"),
-    Group("corpus-tank", "corpus, one 30 m course of each tank kind, whole courses, seeds 0-4", TANK, CORPUS_SEEDS,
+    Group("corpus-tank", "corpus, one 30 m course of each tank kind, whole courses, seeds 0-19", TANK, CORPUS_SEEDS,
           TANK_PROFILES, "course"),
 ]
 # `--full`: every profile of the corpus at every seed (the page's plan is its declared subset).
@@ -605,30 +605,30 @@ CLAIMS: list[Claim] = [
 #                 ("xfail", why), ("rate", least fraction, fewest on FAST_GROUPS or None: the fraction),
 #                 ("rate-xfail", least fraction, fewest on FAST_GROUPS or None: the fraction, strict xfail, why)
 HOLD: dict[tuple[str, str], tuple] = {
-    ("smooth-like-pursuit", "corpus-vehicle"): ("bar", 5, None),   # today 5/5, fast 0/0
-    ("tf1-flutters", "corpus-vehicle"): ("bar", 20, 0),   # today 20/40, fast 0/2
-    ("safe-distance", "corpus-vehicle"): ("bar", 29, 2),   # today 29/40, fast 2/2
-    ("safe-distance-3x", "corpus-vehicle"): ("bar", 10, 2),   # today 10/40, fast 2/2
+    ("smooth-like-pursuit", "corpus-vehicle"): ("bar", 20, None),   # today 20/20, fast 0/0
+    ("tf1-flutters", "corpus-vehicle"): ("bar", 80, 0),   # today 80/160, fast 0/2
+    ("safe-distance", "corpus-vehicle"): ("bar", 119, 2),   # today 119/160, fast 2/2
+    ("safe-distance-3x", "corpus-vehicle"): ("bar", 42, 2),   # today 42/160, fast 2/2
     ("flutter-reduced", "sim"): ("rate", 0.8, None),   # today 20/20, fast 2/2
     ("flutter-reduced", "corpus-vehicle"): ("rate-xfail", 0.8, 2, "below issue 17's bar today (docs/experiments.md)"),   # today 10/16, fast 2/2
     ("dives-deeper", "sim"): ("xfail", 'in q3 the cooperative vehicle keeps its LOS reference over the highest obstacle until it has passed it, and flies higher than pursuit'),   # today 0/20, fast 0/2
     ("dives-deeper", "corpus-vehicle"): ("xfail", 'as on the bundled steep bed'),   # today 1/16, fast 0/2
-    ("avoidance-time", "corpus-vehicle"): ("bar", 23, 1),   # today 23/40, fast 1/2
-    ("test1-closest", "corpus-tank"): ("bar", 15, 2),   # today 15/15, fast 2/2
+    ("avoidance-time", "corpus-vehicle"): ("bar", 93, 1),   # today 93/160, fast 1/2
+    ("test1-closest", "corpus-tank"): ("bar", 60, 2),   # today 60/60, fast 2/2
     ("test3-critical", "tank"): ("bar", 17, 2),   # today 17/20, fast 2/2 (19/20 before the beam limits moved to their beams)
-    ("test3-critical", "corpus-tank"): ("bar", 7, 0),   # today 7/15, fast 0/2
-    ("tests4-6-safe", "corpus-tank"): ("bar", 35, 4),   # today 35/45, fast 4/6
+    ("test3-critical", "corpus-tank"): ("bar", 29, 0),   # today 29/60, fast 0/2
+    ("tests4-6-safe", "corpus-tank"): ("bar", 140, 4),   # today 140/180, fast 4/6
     ("tests5-6-vs-2-3", "tank"): ("rate-xfail", 1.0, None, '§7 states it of both pairs; on the bundled tank every test comes closest at the vertical wall'),   # today 6/40, fast 0/4
     ("tests5-6-vs-2-3", "corpus-tank"): ("rate-xfail", 1.0, 4, '§7 states it of both pairs'),   # today 10/12, fast 4/4
     ("tests5-6-vs-2-3-plate", "tank"): ("xfail", "at the hill's plate the cooperative tests 5-6 pass closer than tests 2-3"),   # today 0/40, fast 0/4
-    ("test5-no-survey", "corpus-tank"): ("bar", 15, 2),   # today 15/15, fast 2/2
+    ("test5-no-survey", "corpus-tank"): ("bar", 60, 2),   # today 60/60, fast 2/2
     ("test7-enters-valley", "tank"): ("rate-xfail", 0.9, 2, "issue 17's bar is 90 % of seeds 0-19: on the seeds that miss, the carriage follows a reference on a phantom cell above the hill top"),   # today 15/20, fast 2/2
     ("test7-clear-of-far-side", "tank"): ("bar", 19, 2),   # today 19/20, fast 2/2
-    ("test7-clear-of-far-side", "corpus-tank"): ("bar", 15, 2),   # today 15/15, fast 2/2
+    ("test7-clear-of-far-side", "corpus-tank"): ("bar", 59, 2),   # today 59/60, fast 2/2
     ("coop-no-collision", "sim"): ("rate", 1.0, None),   # today 40/40, fast 4/4
     ("coop-no-collision", "corpus-vehicle"): ("rate-xfail", 1.0, 2, "below issue 17's bar today (docs/experiments.md)"),   # today 17/18, fast 2/2
     ("coop-no-deep-surface", "sim"): ("rate", 1.0, None),   # today 40/40, fast 4/4
-    ("coop-no-deep-surface", "corpus-vehicle"): ("rate", 1.0, None),   # today 45/45, fast 2/2
+    ("coop-no-deep-surface", "corpus-vehicle"): ("rate", 1.0, None),   # today 180/180, fast 2/2
     ("coop-altitude-p50", "sim"): ("rate-xfail", 1.0, None, "below issue 17's bar today (docs/experiments.md)"),   # today 20/40, fast 2/4
     ("coop-altitude-p50", "corpus-vehicle"): ("rate-xfail", 1.0, None, "below issue 17's bar today (docs/experiments.md)"),   # today 8/18, fast 0/2
     ("coop-altitude-p95", "sim"): ("rate-xfail", 1.0, None, "below issue 17's bar today (docs/experiments.md)"),   # today 20/40, fast 2/4
