@@ -16,6 +16,7 @@ from aop.system_run import run_system
 from aop.verify.control import Controller, read_schedule, write_schedule
 from aop.verify.explore import Explorer
 from aop.verify.properties import load_properties, parse_properties
+from verify_race import end_states, write_race
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = ROOT / "examples" / "verify"
@@ -125,55 +126,15 @@ def test_verify_proves_the_fixed_store_over_the_same_bound(capsys):
 
 # ----- the reductions ----------------------------------------------------------------------------
 
-RACE_BUYER = """
-agent {name} period 1 s
-beliefs:
-    B(wants, widget)
-rules:
-    COMMIT(true, B(wants, ?i) and not B(asked(?i)) and not B(later(?i)), ({name}, shop(?i)))
-macro shop(item):
-    DO BELIEVE(asked(item)) THEN DO REQUEST(seller, reserve(item)) OR BELIEVE(later(item))
-"""
-RACE_SELLER = """
-extern agent buyer_a, buyer_b
-agent seller period 1 s
-beliefs:
-    B(stock(widget), 1)
-rules:
-    COMMIT(REQUEST(?c, reserve(?i)), B(stock(?i), ?n) and ?n > 0, (?c, INFORM(?c, reserved(?i))))
-"""
-
-
 @pytest.fixture(scope="module")
 def race(tmp_path_factory) -> Path:
     """Two buyers who each choose (an OR) to ask the seller at t = 0 or not: four end states."""
-    folder = tmp_path_factory.mktemp("race")
-    (folder / "race.aop").write_text("extern agent seller\n" + RACE_BUYER.format(name="buyer_a")
-                                     + RACE_BUYER.format(name="buyer_b"))
-    (folder / "seller.aop").write_text(RACE_SELLER)
-    (folder / "race.toml").write_text(
-        'kind = "system"\nduration = "1 s"\nprograms = ["race.aop", "seller.aop"]\n'
-        '[agents.seller]\ntransputer = "t0"\n[agents.buyer_a]\ntransputer = "t1"\n'
-        '[agents.buyer_b]\ntransputer = "t2"\n[network]\nprocessors = { t0 = {}, t1 = {}, t2 = {} }\n'
-        'links = [["t0", "t1"], ["t0", "t2"]]\n')
-    return folder / "race.toml"
-
-
-def _end_states(system: Path, **options) -> tuple[int, set]:
-    seen: set = set()
-
-    def end(kernel, system, outcome):
-        if not outcome.pruned:
-            seen.add(json.dumps({name: agent.interp.mind.snapshot() for name, agent in system.agents.items()},
-                                sort_keys=True, default=str))
-    report = Explorer(load_system(system), on_run_end=end, **options).explore()
-    assert report.complete
-    return report.runs, seen
+    return write_race(tmp_path_factory.mktemp("race"))
 
 
 def test_the_partial_order_reduction_reaches_every_end_state_a_full_search_reaches(race):
-    full_runs, full = _end_states(race, until=7e-5, reduction=False)
-    por_runs, reduced = _end_states(race, until=7e-5, por=True, hashing=False)
+    full_runs, full = end_states(race, until=7e-5, reduction=False)
+    por_runs, reduced = end_states(race, until=7e-5, por=True, hashing=False)
     assert reduced == full and len(full) == 4          # the four OR combinations of the two buyers
     assert por_runs < full_runs / 10
 

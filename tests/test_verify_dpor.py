@@ -4,7 +4,6 @@ bug found and the fix proved with fewer runs than the static reduction."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
@@ -14,6 +13,7 @@ from aop.scenario.system_schema import load_system
 from aop.verify.dpor import Frame, Step, races
 from aop.verify.explore import Explorer
 from aop.verify.properties import load_properties
+from verify_race import end_states, write_race
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = ROOT / "examples" / "verify"
@@ -52,54 +52,15 @@ def test_a_process_not_ready_at_the_racing_decision_backtracks_every_option():
     assert frame.backtrack == {0, 1}
 
 
-RACE_BUYER = """
-agent {name} period 1 s
-beliefs:
-    B(wants, widget)
-rules:
-    COMMIT(true, B(wants, ?i) and not B(asked(?i)) and not B(later(?i)), ({name}, shop(?i)))
-macro shop(item):
-    DO BELIEVE(asked(item)) THEN DO REQUEST(seller, reserve(item)) OR BELIEVE(later(item))
-"""
-RACE_SELLER = """
-extern agent buyer_a, buyer_b
-agent seller period 1 s
-beliefs:
-    B(stock(widget), 1)
-rules:
-    COMMIT(REQUEST(?c, reserve(?i)), B(stock(?i), ?n) and ?n > 0, (?c, INFORM(?c, reserved(?i))))
-"""
-
-
 @pytest.fixture(scope="module")
 def race(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("race")
-    (folder / "race.aop").write_text("extern agent seller\n" + RACE_BUYER.format(name="buyer_a")
-                                     + RACE_BUYER.format(name="buyer_b"))
-    (folder / "seller.aop").write_text(RACE_SELLER)
-    (folder / "race.toml").write_text(
-        'kind = "system"\nduration = "1 s"\nprograms = ["race.aop", "seller.aop"]\n'
-        '[agents.seller]\ntransputer = "t0"\n[agents.buyer_a]\ntransputer = "t1"\n'
-        '[agents.buyer_b]\ntransputer = "t2"\n[network]\nprocessors = { t0 = {}, t1 = {}, t2 = {} }\n'
-        'links = [["t0", "t1"], ["t0", "t2"]]\n')
-    return folder / "race.toml"
-
-
-def _end_states(system: Path, **options) -> tuple[int, set]:
-    seen: set = set()
-
-    def end(kernel, system, outcome):
-        if not outcome.pruned:
-            seen.add(json.dumps({name: agent.interp.mind.snapshot() for name, agent in system.agents.items()},
-                                sort_keys=True, default=str))
-    report = Explorer(load_system(system), on_run_end=end, **options).explore()
-    assert report.complete
-    return report.runs, seen
+    """Two buyers who each choose (an OR) to ask the seller at t = 0 or not: four end states."""
+    return write_race(tmp_path_factory.mktemp("race"))
 
 
 def test_dpor_reaches_every_end_state_the_full_search_reaches(race):
-    full_runs, full = _end_states(race, until=7e-5, reduction=False)
-    dpor_runs, reduced = _end_states(race, until=7e-5, dpor=True)
+    full_runs, full = end_states(race, until=7e-5, reduction=False)
+    dpor_runs, reduced = end_states(race, until=7e-5, dpor=True)
     assert reduced == full and len(full) == 4
     assert dpor_runs < full_runs / 10
 
@@ -107,8 +68,8 @@ def test_dpor_reaches_every_end_state_the_full_search_reaches(race):
 def test_dpor_reaches_the_end_states_of_the_static_reduction_on_the_store_over_two_ticks():
     # (the full search does not finish within thousands of runs here; the static one is checked
     # against it in test_verify.py)
-    static_runs, static = _end_states(FIXTURES / "store.toml", until=2.01, por=True, hashing=False)
-    dpor_runs, dynamic = _end_states(FIXTURES / "store.toml", until=2.01, dpor=True)
+    static_runs, static = end_states(FIXTURES / "store.toml", until=2.01, por=True, hashing=False)
+    dpor_runs, dynamic = end_states(FIXTURES / "store.toml", until=2.01, dpor=True)
     assert dynamic == static and len(static) == 4
     assert dpor_runs < static_runs
 

@@ -83,6 +83,19 @@ class Report:
                                                       "decisions": len(cx.decisions)}}
 
 
+def _tally(report: "Report", outcome: "RunOutcome") -> None:
+    """Count one explored run into the search's report, keeping the shortest counterexample."""
+    report.runs += 1
+    report.decisions += len(outcome.decisions)
+    report.max_depth = max(report.max_depth, len(outcome.decisions))
+    report.pruned += outcome.pruned
+    if outcome.violation is not None:
+        report.violations += 1
+        best = report.counterexample
+        if best is None or len(outcome.decisions) < len(best.decisions):
+            report.counterexample = outcome
+
+
 class Explorer:
     """Explore the schedules of `scenario` (a SystemScenario) up to `until` seconds (default: its
     duration), checking `properties` (deadlock and runaway always)."""
@@ -226,15 +239,7 @@ class Explorer:
                 break
             prefix = stack.pop()
             outcome = self.run_once(prefix)
-            report.runs += 1
-            report.decisions += len(outcome.decisions)
-            report.max_depth = max(report.max_depth, len(outcome.decisions))
-            report.pruned += outcome.pruned
-            if outcome.violation is not None:
-                report.violations += 1
-                best = report.counterexample
-                if best is None or len(outcome.decisions) < len(best.decisions):
-                    report.counterexample = outcome
+            _tally(report, outcome)
             picks = [d.pick for d in outcome.decisions]
             for i in range(len(prefix), len(outcome.decisions)):
                 d = outcome.decisions[i]
@@ -269,15 +274,7 @@ class Explorer:
                 break
             controller = _DporController(frames)
             outcome = self.run_once([f.pick for f in frames], controller=controller)
-            report.runs += 1
-            report.decisions += len(outcome.decisions)
-            report.max_depth = max(report.max_depth, len(outcome.decisions))
-            report.pruned += outcome.pruned
-            if outcome.violation is not None:
-                report.violations += 1
-                best = report.counterexample
-                if best is None or len(outcome.decisions) < len(best.decisions):
-                    report.counterexample = outcome
+            _tally(report, outcome)
             for i in range(len(frames), len(outcome.decisions)):
                 d = outcome.decisions[i]
                 every = d.kind != READY
