@@ -5,7 +5,6 @@ full disk under an agent-system run or a sweep names the file and leaves no temp
 from __future__ import annotations
 
 import errno
-import io
 import os
 import subprocess
 import sys
@@ -13,11 +12,11 @@ from pathlib import Path
 
 import pytest
 
-from aop import outputs
 from aop.cli import main
 from aop.lang.checker import check_files
 from aop.scenario import ScenarioError, bundled_dir
 from aop.scenario.schema import parse_scenario
+from full_disk import fill_disk
 
 STEEP = (Path(bundled_dir()) / "sim-steep-cooperative.toml").read_text(encoding="utf-8")
 PILOT = Path(__file__).resolve().parents[1] / "agents" / "pilot.aop"
@@ -83,38 +82,9 @@ def test_a_reader_that_stops_reading_ends_the_command_quietly(argv):
     assert err == ""
 
 
-class _FullDisk(io.RawIOBase):
-    """A raw file that takes `room` bytes, then fails as a full disk does."""
-
-    def __init__(self, fd: int, room: int):
-        self.fd, self.room = fd, room
-
-    def writable(self) -> bool:
-        return True
-
-    def write(self, data) -> int:
-        if len(data) > self.room:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        self.room -= len(data)
-        return len(data)
-
-    def close(self) -> None:
-        if not self.closed:
-            os.close(self.fd)
-        super().close()
-
-
-def _fill_disk(monkeypatch, room: int) -> None:
-    """Every output file the package opens takes `room` bytes, then the disk is full."""
-    real = outputs.os.fdopen
-    monkeypatch.setattr(outputs.os, "fdopen",
-                        lambda fd, mode, *a, **k: io.BufferedWriter(_FullDisk(fd, room), buffer_size=4096)
-                        if "w" in mode else real(fd, mode, *a, **k))
-
-
 @pytest.fixture
 def full_disk(monkeypatch):
-    _fill_disk(monkeypatch, 2000)
+    fill_disk(monkeypatch)
 
 
 def test_a_full_disk_under_an_agent_system_run_names_the_file(tmp_path, capsys, full_disk):

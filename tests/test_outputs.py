@@ -5,7 +5,6 @@ of a crashed run removed, escape sequences shown and not obeyed."""
 from __future__ import annotations
 
 import errno
-import io
 import os
 import signal
 import stat
@@ -19,6 +18,7 @@ import pytest
 from aop import outputs
 from aop.cli import main
 from aop.scenario import bundled_dir
+from full_disk import fill_disk
 
 SHORT = ["--duration", "2", "--no-progress"]
 
@@ -84,33 +84,9 @@ def test_outputs_get_the_users_umask(tmp_path, capsys, mask):
     assert modes == {"t.jsonl": 0o666 & ~mask, "s.json": 0o666 & ~mask, "r.rrd": 0o666 & ~mask}
 
 
-class _FullDisk(io.RawIOBase):
-    """A raw file that takes `room` bytes, then fails as a full disk does."""
-
-    def __init__(self, fd: int, room: int):
-        self.fd, self.room = fd, room
-
-    def writable(self) -> bool:
-        return True
-
-    def write(self, data) -> int:
-        if len(data) > self.room:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        self.room -= len(data)
-        return len(data)
-
-    def close(self) -> None:
-        if not self.closed:
-            os.close(self.fd)
-        super().close()
-
-
 @pytest.fixture
 def full_disk(monkeypatch):
-    real = outputs.os.fdopen       # the os module itself: inputs are still read through it
-    monkeypatch.setattr(outputs.os, "fdopen",
-                        lambda fd, mode, *a, **k: io.BufferedWriter(_FullDisk(fd, 2000), buffer_size=4096)
-                        if "w" in mode else real(fd, mode, *a, **k))
+    fill_disk(monkeypatch)
 
 
 def test_a_full_disk_names_the_file_and_leaves_no_temporary(tmp_path, capsys, full_disk):
