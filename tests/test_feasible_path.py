@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aop.scenario.feasible import bound_altitudes, bound_percentiles, deepest_path
+from aop.scenario.feasible import bound_altitudes, bound_percentiles, deepest_path, longest_climb
 
 SLOPE = math.tan(math.radians(30.0))
 
@@ -35,6 +35,9 @@ def test_a_vertical_step_gives_a_ramp_of_length_height_over_slope(height):
     assert np.allclose(path[x > 200.001], 90.0 - height)
     assert np.allclose(path[x < 200.0 - height / SLOPE - 0.01], 90.0)
     assert np.all(np.abs(np.diff(path) / np.diff(x)) <= SLOPE + 1e-6)
+    assert longest_climb(bx, bd, x, 10.0, SLOPE) == pytest.approx(height / SLOPE, abs=0.01)
+    # sampled coarsely and only just past the wall: the same length, to within the 7 m spacing
+    assert longest_climb(bx, bd, np.arange(0.0, 204.0, 7.0), 10.0, SLOPE) == pytest.approx(height / SLOPE, abs=7.0)
 
 
 def test_a_falling_cliff_is_not_followed_down_faster_than_the_slope():
@@ -45,6 +48,7 @@ def test_a_falling_cliff_is_not_followed_down_faster_than_the_slope():
     alt = bound_altitudes(bx, bd, x, 10.0, SLOPE)
     assert alt[x > 100.001][0] == pytest.approx(60.0, abs=0.1)
     assert np.allclose(alt[x > 100.0 + 50.0 / SLOPE + 0.1], 10.0)
+    assert longest_climb(bx, bd, x, 10.0, SLOPE) == 0.0          # a fall asks for no climb
 
 
 def test_the_surface_clamp_keeps_the_path_in_the_water():

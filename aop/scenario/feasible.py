@@ -76,3 +76,30 @@ def bound_percentiles(bed_x: ArrayLike, bed_depth: ArrayLike, x: ArrayLike, z0: 
     if alt.size == 0:
         return [None for _ in percents]
     return [float(v) for v in np.percentile(alt, list(percents))]
+
+
+def longest_climb(bed_x: ArrayLike, bed_depth: ArrayLike, x: ArrayLike, z0: float, max_slope: float,
+                  surface_depth: float | None = None) -> float:
+    """The longest stretch (m) of the samples' x range over which the deepest path climbs at its
+    slope bound: how far ahead of a rise a vehicle must begin climbing at γmax to clear it by z0 (a
+    vertical step of height H: H / tan γmax). 0 where the path never has to climb at the bound.
+
+    Measured on the samples and the bed's vertices inside [min x, max x] (a climb ends at a vertex,
+    the top of the rise, exactly; its start is found to within the sample spacing); a stretch cut by
+    the ends of the range counts as far as it lies inside."""
+    x = np.asarray(x, dtype=float).reshape(-1)
+    if x.size < 2:
+        return 0.0
+    bx = np.asarray(bed_x, dtype=float).reshape(-1)
+    lo, hi = float(x.min()), float(x.max())
+    points = np.union1d(x, bx[(bx > lo) & (bx < hi)])
+    path = deepest_path(bx, bed_depth, z0, max_slope, points, surface_depth)
+    dx = np.diff(points)
+    climbing = (dx > 0) & (-np.diff(path) >= max_slope * dx * (1.0 - 1e-9) - 1e-12)
+    if not climbing.any():
+        return 0.0
+    # the lengths of the runs of consecutive climbing segments
+    edges = np.diff(np.concatenate(([0], climbing.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    run = np.concatenate(([0.0], np.cumsum(np.where(climbing, dx, 0.0))))
+    return float(np.max(run[ends] - run[starts]))
