@@ -105,9 +105,6 @@ SUMMARY_COLUMNS = ["sim_time_s", "distance_m", "collided", "collision_time_s", "
 PATH_COLUMNS = ["shallowest_m", "deepest_m", "plate_clearance_m", "valley_depth_m", "valley_threshold_m",
                 "deep_surface_time_s", "wall_clearance_m"]
 COLUMNS = ID_COLUMNS + SUMMARY_COLUMNS + PATH_COLUMNS
-_BOOL = {"collided", "surfaced"}
-_INT = {"seed", "pitch_reversals"}
-_TEXT = {"group", "scenario", "terrain", "status", "error", "trace_sha256"}
 
 
 # ------------------------------------------------------------------------------------ the runs
@@ -265,46 +262,42 @@ def run_all(jobs: Sequence[tuple[str, Any]], workers: int | None,
 
 # ------------------------------------------------------------------------------------ the CSV
 
-def _cell(value: Any) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+# The cells are the sweep's (`aop.sweep.results.to_cell` / `from_cell`: repr floats, true/false,
+# JSON lists), so a row reads back exactly; the group's name is text as the sweep's own text columns.
+def _text_columns() -> frozenset[str]:
+    from aop.sweep.results import TEXT_COLUMNS
 
-
-def _value(column: str, text: str) -> Any:
-    if text == "":
-        return None
-    if column in _TEXT:
-        return text
-    if column in _BOOL:
-        return text == "true"
-    if column in _INT:
-        return int(text)
-    return float(text)
+    return TEXT_COLUMNS | {"group"}
 
 
 def rows_to_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    from aop.sweep.results import to_cell
+
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(COLUMNS)
     for row in rows:
-        writer.writerow([_cell(row.get(c)) for c in COLUMNS])
+        writer.writerow([to_cell(row.get(c)) for c in COLUMNS])
     return out.getvalue()
 
 
 def read_rows(path: Path = DATA) -> list[dict[str, Any]]:
+    """The rows of a CSV written by `rows_to_csv`. A column of COLUMNS the file lacks (a CSV written
+    before that path measure existed) reads as None in every row, so an older CSV still renders."""
+    from aop.sweep.results import from_cell
+
+    text = _text_columns()
     with open(path, newline="", encoding="utf-8") as f:
         reader = csv.DictReader(f)
-        return [{c: _value(c, r[c]) for c in COLUMNS} for r in reader]
+        return [{c: from_cell(c, r.get(c) or "", text) for c in COLUMNS} for r in reader]
 
 
 def normalise(row: Mapping[str, Any]) -> dict[str, Any]:
     """A fresh row as it reads back from the CSV (floats exact through repr; ints, bools kept)."""
-    return {c: _value(c, _cell(row.get(c))) for c in COLUMNS}
+    from aop.sweep.results import from_cell, to_cell
+
+    text = _text_columns()
+    return {c: from_cell(c, to_cell(row.get(c)), text) for c in COLUMNS}
 
 
 # ------------------------------------------------------------------------------------ the claims

@@ -38,7 +38,8 @@ STATES = ("q0", "q1", "q2", "q3")
 """The maneuver states of Fig. 7; each has a `state_time_s.` column (0.0 when never entered)."""
 
 FORMATS = (".csv", ".parquet")
-_TEXT_COLUMNS = frozenset({"scenario", "terrain", "status", "error", "faults", "trace_sha256"})
+TEXT_COLUMNS = frozenset({"scenario", "terrain", "status", "error", "faults", "trace_sha256"})
+"""Columns read back as text whatever they hold (`from_cell`)."""
 
 
 def ok_row(spec: RunSpec, summary: Mapping[str, Any]) -> dict[str, Any]:
@@ -153,7 +154,7 @@ def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
         import pyarrow.parquet as pq
         return pq.read_table(path).to_pylist()
     with open(path, newline="", encoding="utf-8") as stream:
-        return [{key: _from_cell(key, cell) for key, cell in record.items()}
+        return [{key: from_cell(key, cell) for key, cell in record.items()}
                 for record in csv.DictReader(stream)]
 
 
@@ -163,12 +164,13 @@ def _write_csv(rows: Sequence[Mapping[str, Any]], target: Path) -> None:
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(names)
     for row in rows:
-        writer.writerow([_to_cell(row.get(name)) for name in names])
+        writer.writerow([to_cell(row.get(name)) for name in names])
     target.write_text(text.getvalue(), encoding="utf-8", newline="")
 
 
-def _to_cell(value: Any) -> str:
-    """A CSV cell: empty for None, true/false, the shortest repr of a float (exact round trip)."""
+def to_cell(value: Any) -> str:
+    """A CSV cell: empty for None, true/false, the shortest repr of a float (exact round trip), JSON
+    for a list or dict, else the text."""
     if value is None:
         return ""
     if isinstance(value, bool):
@@ -180,11 +182,12 @@ def _to_cell(value: Any) -> str:
     return str(value)
 
 
-def _from_cell(column: str, cell: str) -> Any:
-    """The value of a CSV cell: None, bool, int, float, a JSON list, else the text."""
+def from_cell(column: str, cell: str, text_columns: frozenset[str] = TEXT_COLUMNS) -> Any:
+    """The value of a CSV cell written by `to_cell`: None for an empty cell, the text itself in
+    `text_columns`, else a bool, int, float or JSON list, else the text."""
     if cell == "":
         return None
-    if column in _TEXT_COLUMNS:
+    if column in text_columns:
         return cell
     if cell in ("true", "false"):
         return cell == "true"
@@ -211,7 +214,7 @@ def _write_parquet(rows: Sequence[Mapping[str, Any]], target: Path) -> None:
         values = [row.get(name) for row in rows]
         kind = _arrow_type(values)
         if kind == pa.string():
-            values = [None if v is None else v if isinstance(v, str) else _to_cell(v) for v in values]
+            values = [None if v is None else v if isinstance(v, str) else to_cell(v) for v in values]
         arrays.append(pa.array(values, type=kind))
         fields.append(pa.field(name, kind))
     pq.write_table(pa.Table.from_arrays(arrays, schema=pa.schema(fields)), target)
