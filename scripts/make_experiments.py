@@ -54,6 +54,7 @@ CORPUS_SEEDS = tuple(range(20))
 VEHICLE_PROFILES = "corpus:vehicle/*-1"
 TANK_PROFILES = "corpus:tank/*-1"
 Z0_SIM, Z0_TANK = 10.0, 3.0                  # the bundled scenarios' guidance.z0_m
+COLLISION_SIM_M = 25.0                       # the simulations' limit_collision_m (§4.3's 25 m)
 STEEP_WALL_DEG = 60.0                        # a bed segment steeper than this is a wall (wall contact)
 
 
@@ -103,7 +104,9 @@ SUMMARY_COLUMNS = ["sim_time_s", "distance_m", "collided", "collision_time_s", "
                    "state_time_s.q0", "state_time_s.q1", "state_time_s.q2", "state_time_s.q3",
                    "trace_sha256"]
 PATH_COLUMNS = ["shallowest_m", "deepest_m", "plate_clearance_m", "valley_depth_m", "valley_threshold_m",
-                "deep_surface_time_s", "wall_clearance_m"]
+                "deep_surface_time_s", "wall_clearance_m", "bound_altitude_p50_m", "bound_altitude_p95_m",
+                "bound_climb_m"]
+BOUND_COLUMNS = PATH_COLUMNS[-3:]             # the feasibility bound's (`feasibility_bound`)
 COLUMNS = ID_COLUMNS + SUMMARY_COLUMNS + PATH_COLUMNS
 
 
@@ -198,6 +201,26 @@ def wall_clearance(terrain, x, z) -> float | None:
     return float(min(d.min(), np.min(np.abs(z - terrain.ceiling))))
 
 
+def feasibility_bound(terrain, x, z0: float, max_pitch_rad: float) -> dict[str, float | None]:
+    """The feasibility bound of the altitude claims over the run's samples `x` (docs/metrics.md,
+    `aop.scenario.feasible`): the altitude p50 and p95 of the deepest path that keeps z0 above the
+    bed with its slope within tan γmax, and its longest climb at that slope. γmax is the pilot's pitch
+    command limit (`GuidanceParams.pitch_limit`: 30° for the vehicle; for the carriage atan(v_max /
+    U), its path slope exactly): the autopilot holds the pitch a little under the command (26.6° at
+    most on the bundled runs), so no run of this guidance flies a steeper path for long and the bound
+    is what the best such vehicle could do. The path is clamped to the ceiling (the sea surface or
+    the tank's far side). None for a terrain with obstacle polygons (the bundled tank's plate: the
+    bound follows the profile only)."""
+    from aop.scenario.feasible import bound_percentiles, longest_climb
+
+    if terrain.obstacles or len(x) == 0:
+        return dict.fromkeys(BOUND_COLUMNS)
+    slope = math.tan(max_pitch_rad)
+    args = (terrain.profile_x, terrain.profile_depth, x, z0, slope, terrain.ceiling)
+    p50, p95 = bound_percentiles(*args)
+    return {"bound_altitude_p50_m": p50, "bound_altitude_p95_m": p95, "bound_climb_m": longest_climb(*args)}
+
+
 def measure(job: tuple[str, Any]) -> dict[str, Any]:
     """Run one spec; its CSV row (the sweep row's columns of COLUMNS plus the path measures)."""
     return _timed(job)[0]
@@ -230,6 +253,9 @@ def _timed(job: tuple[str, Any]) -> tuple[dict[str, Any], float]:
                  "valley_threshold_m": None if valley is None else valley[1],
                  "deep_surface_time_s": deep_surface_time(terrain, traj["t"], x, z, z0),
                  "wall_clearance_m": wall_clearance(terrain, x, z)}
+        pilot = result.built.pilot
+        if pilot is not None:
+            extra.update(feasibility_bound(terrain, x, z0, pilot.laws.params.pitch_limit))
     row = {**row, "group": group, **extra}
     return {key: row.get(key) for key in COLUMNS}, time.process_time() - cpu
 
@@ -356,7 +382,9 @@ class Claim:
     and mark that a strict expected failure; `reason` says why), or an issue's bar as a rate: "rate"
     (at least `rate_bars[group]` of the outcomes true, met today) or "rate-xfail" (the same bar, not
     met today: a strict expected failure that flips when the guidance reaches it). `why`, when
-    given, names the reason of each false outcome (the page counts them).
+    given, names the reason of each false outcome (the page counts them). `feasible`, when given,
+    is `check` restricted to the units where the feasibility bound itself meets the claim's bar
+    (docs/metrics.md): reported beside the rate, never in place of it.
     """
 
     key: str
@@ -371,6 +399,7 @@ class Claim:
     reason: str = ""
     rate_bars: Mapping[str, float] = field(default_factory=dict)  # group -> least fraction of true outcomes
     why: Callable[..., list[str | None]] | None = None          # the reason of each false outcome
+    feasible: Check | None = None         # the outcomes on the units where the feasibility bound meets the bar
 
 
 def _sim_roles(group: str, smooth: bool) -> tuple[str, str, str]:
@@ -494,6 +523,121 @@ def _at_wall(r: Mapping[str, Any]) -> bool:
     return r["wall_clearance_m"] is not None and r["wall_clearance_m"] - r["min_clearance_m"] < 0.01
 
 
+
+def _tie(c: Mapping[str, Any], p: Mapping[str, Any]) -> bool:
+    """The cooperative layer never acted: the cooperative run stayed in q0 (terrain following, the
+    law pursuit flies) and both runs kept at least 0.95 z0 of clearance, so the pair compares two
+    flights of one law (shelf_break-1)."""
+    return (c["state_time_s.q1"] + c["state_time_s.q2"] + c["state_time_s.q3"] == 0.0
+            and not c["collided"] and not p["collided"]
+            and min(c["min_clearance_m"], p["min_clearance_m"]) >= 0.95 * Z0_SIM)
+
+
+def _pair_why(claim: str, reason: Callable[[Mapping[str, Any], Mapping[str, Any]], str]) -> Callable[..., list[str | None]]:
+    """A `why` of the claim `claim` over the (pursuit, cooperative) pair of a steep unit:
+    `reason(coop, pursuit)` where the claim's outcome is false (it is called only there)."""
+    def why(u: Unit, terrain: str | None, group: str = "sim") -> list[str | None]:
+        if not _steep_only(group, terrain) or not all(s in u for s in LAWS) or not _ok(*(u[s] for s in LAWS)):
+            return [None]
+        outcome = CLAIM[claim].check(u, terrain, group)[0]
+        if outcome is None or outcome:
+            return [None]
+        return [reason(u["sim-steep-cooperative"], u["sim-steep-pursuit"])]
+    return why
+
+
+def _clearance_reason(c: Mapping[str, Any], p: Mapping[str, Any]) -> str:
+    if _tie(c, p):
+        return "a tie: the cooperative layer never acted (q0 only, both ≥ 0.95 z0 of clearance)"
+    if c["collided"] and p["collided"]:
+        return "both collided"
+    if c["collided"]:
+        return "the cooperative run collided, pursuit did not"
+    return "the cooperative run passed closer to the bed than pursuit"
+
+
+def _reversals_reason(c: Mapping[str, Any], p: Mapping[str, Any]) -> str:
+    if _tie(c, p):
+        return "a tie: the cooperative layer never acted (q0 only, both ≥ 0.95 z0 of clearance)"
+    if p["collided"] and not c["collided"]:
+        return "pursuit collided: its count covers a shorter run"
+    layer = c["state_time_s.q1"] + c["state_time_s.q2"] + c["state_time_s.q3"]
+    if layer > 0.25 * c["sim_time_s"]:
+        return ("the cooperative run switched maneuvers (q1–q3 for more than a quarter of it): each switch "
+                "turns the nose")
+    return "the cooperative run turned back more often in q0 (q1–q3 for less than a quarter of it)"
+
+
+def _cooperative_why(claim: str, reason: Callable[[Mapping[str, Any]], str]) -> Callable[..., list[str | None]]:
+    """A `why` of the claim `claim` over each cooperative run of the unit: `reason(row)` where its
+    outcome is false."""
+    def why(u: Unit, terrain: str | None, group: str = "sim") -> list[str | None]:
+        runs = [s for s in COOPERATIVE if s in u]
+        got = CLAIM[claim].check(u, terrain, group)
+        return [None if o is None or o else reason(u[s]) for s, o in zip(runs, got)]
+    return why
+
+
+def _collision_reason(r: Mapping[str, Any]) -> str:
+    climb = r["bound_climb_m"]
+    if climb is None:
+        return "collided (the rows predate the feasibility bound)"
+    if climb > COLLISION_SIM_M:
+        return ("collided where a climb at γmax must begin farther ahead than the 25 m collision limit "
+                "(the bound's longest climb is longer)")
+    return "collided where every climb of the bound begins within the 25 m collision limit"
+
+
+def _above_bound(r: Mapping[str, Any], key: str, bound: float) -> str:
+    by = (r[f"altitude_{key}_m"] - bound) / Z0_SIM
+    band = "less than 0.25 z0" if by < 0.25 else "0.25–1 z0" if by < 1.0 else "z0 or more"
+    return f"the run flew higher than the bound: its {key} above the bound's by {band}"
+
+
+def _p50_reason(r: Mapping[str, Any]) -> str:
+    bound = r["bound_altitude_p50_m"]
+    if bound is None:
+        return "the rows predate the feasibility bound"
+    if abs(bound - Z0_SIM) > 0.25 * Z0_SIM:
+        return "infeasible: the bound's p50 is outside ±25 % of z0"
+    if r["altitude_p50_m"] < 0.75 * Z0_SIM:
+        return "the run flew lower than 0.75 z0 where the bound holds it"
+    return _above_bound(r, "p50", bound)
+
+
+def _p95_reason(r: Mapping[str, Any]) -> str:
+    bound = r["bound_altitude_p95_m"]
+    if bound is None:
+        return "the rows predate the feasibility bound"
+    if bound >= 2 * Z0_SIM:
+        return "infeasible: the bound's p95 ≥ 2 z0"
+    return _above_bound(r, "p95", bound)
+
+
+def _p50_holds(r: Mapping[str, Any]) -> bool:
+    return r["altitude_p50_m"] is not None and abs(r["altitude_p50_m"] - Z0_SIM) <= 0.25 * Z0_SIM
+
+
+def _p95_holds(r: Mapping[str, Any]) -> bool:
+    return r["altitude_p95_m"] is not None and r["altitude_p95_m"] < 2 * Z0_SIM
+
+
+def _feasible_p50(r: Mapping[str, Any]) -> bool:
+    return r["bound_altitude_p50_m"] is not None and abs(r["bound_altitude_p50_m"] - Z0_SIM) <= 0.25 * Z0_SIM
+
+
+def _feasible_p95(r: Mapping[str, Any]) -> bool:
+    return r["bound_altitude_p95_m"] is not None and r["bound_altitude_p95_m"] < 2 * Z0_SIM
+
+
+def _each_feasible(feasible: Callable[[Mapping[str, Any]], bool],
+                   predicate: Callable[[Mapping[str, Any]], bool]) -> Check:
+    """`_each_cooperative(predicate)` on the cooperative runs whose bound meets the bar (`feasible`)."""
+    def check(u: Unit, terrain: str | None, group: str = "sim") -> list[bool | None]:
+        return [predicate(u[s]) if _ok(u[s]) and feasible(u[s]) else None for s in COOPERATIVE if s in u]
+    return check
+
+
 CLAIMS: list[Claim] = [
     Claim("smooth-like-pursuit", "Smooth terrain: the cooperative guidance flies like velocity pursuit",
           "Figs. 5, 8",
@@ -576,11 +720,10 @@ CLAIMS: list[Claim] = [
           ["sim", "corpus-vehicle"], _each_cooperative(lambda r: r["deep_surface_time_s"] == 0.0)),
     Claim("coop-altitude-p50", "… altitude p50 within ±25 % of z0 (issue 17)", "§4.3",
           "each cooperative run: altitude p50 within 0.75 z0 … 1.25 z0", ["sim", "corpus-vehicle"],
-          _each_cooperative(lambda r: r["altitude_p50_m"] is not None
-                            and abs(r["altitude_p50_m"] - Z0_SIM) <= 0.25 * Z0_SIM)),
+          _each_cooperative(_p50_holds), feasible=_each_feasible(_feasible_p50, _p50_holds)),
     Claim("coop-altitude-p95", "… altitude p95 below 2·z0 (issue 17)", "§4.3",
           "each cooperative run: altitude p95 < 2 z0", ["sim", "corpus-vehicle"],
-          _each_cooperative(lambda r: r["altitude_p95_m"] is not None and r["altitude_p95_m"] < 2 * Z0_SIM)),
+          _each_cooperative(_p95_holds), feasible=_each_feasible(_feasible_p95, _p95_holds)),
     Claim("coop-clearance-vs-pursuit", "Cooperative against pursuit: larger minimum clearance (issue 17)",
           "Fig. 8", "each (pursuit, cooperative) pair on one terrain and seed: the cooperative run's minimum "
           "clearance is larger (corpus: every profile but the smooth one)", ["sim", "corpus-vehicle"],
@@ -633,7 +776,12 @@ HOLD: dict[tuple[str, str], tuple] = {
 }
 # Claims with no outcome on the fast subset (its one vehicle profile is not smooth): not asserted there.
 FAST_NOT_APPLICABLE = {("smooth-like-pursuit", "corpus-vehicle")}
-WHY = {"dives-deeper": _deeper_why, "tests5-6-vs-2-3": _tests56_why}
+WHY = {"dives-deeper": _deeper_why, "tests5-6-vs-2-3": _tests56_why,
+       "coop-no-collision": _cooperative_why("coop-no-collision", _collision_reason),
+       "coop-altitude-p50": _cooperative_why("coop-altitude-p50", _p50_reason),
+       "coop-altitude-p95": _cooperative_why("coop-altitude-p95", _p95_reason),
+       "coop-clearance-vs-pursuit": _pair_why("coop-clearance-vs-pursuit", _clearance_reason),
+       "flutter-reduced": _pair_why("flutter-reduced", _reversals_reason)}
 
 
 def _held(claim: Claim) -> Claim:
@@ -711,8 +859,51 @@ def render_claims(rows: Sequence[Mapping[str, Any]], scale: str, plan: Sequence[
                     "xfail": " (xfail)",
                     "rate": f" (bar {pct})",
                     "rate-xfail": f" (bar {pct}: xfail)"}.get(expect, "")
-            cells.append(f"**{k}/{n}**{note}" if n else "–")
+            cells.append((f"**{k}/{n}**{note}" if n else "–") + _feasible_note(claim, g, rows))
         lines.append(f"| {claim.paper} | {claim.section} | {claim.criterion} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _has_bound(rows: Iterable[Mapping[str, Any]], group: str) -> bool:
+    """Whether the group's rows hold the feasibility bound (a CSV written before it does not)."""
+    return any(r["group"] == group and r["bound_altitude_p50_m"] is not None for r in rows)
+
+
+def _feasible_note(claim: Claim, group: str, rows: Sequence[Mapping[str, Any]]) -> str:
+    """"; where the bound meets the bar: k/n" for a claim with a feasibility restriction."""
+    if claim.feasible is None or not _has_bound(rows, group):
+        return ""
+    got = [o for (_, terrain), unit in units(rows, group) for o in claim.feasible(unit, terrain, group)
+           if o is not None]
+    return f"; where the bound meets the bar: {sum(got)}/{len(got)}"
+
+
+def render_bound(rows: Sequence[Mapping[str, Any]], plan: Sequence[Group] = GROUPS) -> str:
+    """Per vehicle profile (the bundled terrains by their cooperative scenario) and over its
+    cooperative runs: the feasibility bound's altitude percentiles and longest climb, how many runs'
+    bounds meet the p50 and p95 bars, the runs' own percentiles and the claims' counts."""
+    lines = ["| runs | profile | n | bound p50 (median) m | bound p95 (median, max) m | bound's longest climb "
+             "(max) m | bound meets p50 / p95 bar | cooperative p50 (median) m | cooperative p95 (median) m "
+             "| p50 claim | p95 claim |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for group in plan:
+        if group.name not in ("sim", "corpus-vehicle"):
+            continue
+        profiles: dict[str, list[Mapping[str, Any]]] = {}
+        for r in rows:
+            if r["group"] == group.name and r["scenario"] in COOPERATIVE and r["status"] == "ok":
+                name = r["terrain"].split("/", 1)[1] if r["terrain"] else f"{r['scenario']} (its own)"
+                profiles.setdefault(name, []).append(r)
+        for name, mine in profiles.items():
+            b50 = [r["bound_altitude_p50_m"] for r in mine if r["bound_altitude_p50_m"] is not None]
+            b95 = [r["bound_altitude_p95_m"] for r in mine if r["bound_altitude_p95_m"] is not None]
+            climb = [r["bound_climb_m"] for r in mine if r["bound_climb_m"] is not None]
+            meets = (f"{sum(map(_feasible_p50, mine))} / {sum(map(_feasible_p95, mine))}" if b50 else "–")
+            lines.append(
+                f"| {group.title} | {name} | {len(mine)} | {_fmt(_median(b50))} | "
+                f"{_fmt(_median(b95))}, {_fmt(max(b95) if b95 else None)} | {_fmt(max(climb) if climb else None, 1)} | "
+                f"{meets} | {_fmt(_median([r['altitude_p50_m'] for r in mine]))} | "
+                f"{_fmt(_median([r['altitude_p95_m'] for r in mine]))} | "
+                f"{sum(map(_p50_holds, mine))}/{len(mine)} | {sum(map(_p95_holds, mine))}/{len(mine)} |")
     return "\n".join(lines)
 
 
@@ -847,6 +1038,7 @@ def render_bundled_seed(rows: Sequence[Mapping[str, Any]], seed: int = 1) -> str
 def sections(rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) -> dict[str, str]:
     return {"plan": render_plan(rows, timing), "claims-vehicle": render_claims(rows, "vehicle"),
             "claims-tank": render_claims(rows, "tank"), "reasons": render_reasons(rows),
+            "bound": render_bound(rows),
             "measures": render_measures(rows), "runs": render_runs(rows), "seed1": render_bundled_seed(rows)}
 
 

@@ -134,6 +134,91 @@ def test_the_path_measures_of_a_surfacing_run_and_of_a_tank_wall():
     assert mx.wall_clearance(tank, np.array([15.0]), np.array([1.5])) == pytest.approx(1.5)   # the far side
 
 
+def test_the_feasibility_bound_of_a_run():
+    """feasibility_bound: over a flat bed the bound holds z0 (p50 = p95 = z0, no climb); a 28 m wall
+    asks for a climb of 28 m / tan 30° ahead of it, longer than the 25 m collision limit; a terrain
+    with obstacle polygons (the bundled tank's plate) has no bound (the bound follows the profile)."""
+    import math
+
+    import numpy as np
+
+    from aop.plants.terrain import Terrain
+
+    x = np.linspace(0.0, 400.0, 4001)
+    flat = Terrain(np.array([0.0, 500.0]), np.array([60.0, 60.0])).with_ceiling(0.0)
+    got = mx.feasibility_bound(flat, x, 10.0, math.radians(30.0))
+    assert got == {"bound_altitude_p50_m": pytest.approx(10.0), "bound_altitude_p95_m": pytest.approx(10.0),
+                   "bound_climb_m": 0.0}
+    wall = Terrain(np.array([0.0, 150.0, 151.0, 500.0]), np.array([70.0, 70.0, 42.0, 42.0])).with_ceiling(0.0)
+    climb = mx.feasibility_bound(wall, x, 10.0, math.radians(30.0))["bound_climb_m"]
+    assert climb == pytest.approx(28.0 / math.tan(math.radians(30.0)), abs=1.0)   # to within the wall's 1 m run
+    assert climb > mx.COLLISION_SIM_M
+    plate = Terrain(np.array([0.0, 10.0]), np.array([5.0, 5.0]), obstacles=(np.array([[4.0, 5.0], [5.0, 3.0], [6.0, 5.0]]),))
+    assert mx.feasibility_bound(plate, x[:100], 3.0, math.radians(30.0)) == dict.fromkeys(mx.BOUND_COLUMNS)
+
+
+def test_every_false_outcome_of_a_claim_with_reasons_has_one_on_the_fast_subset():
+    """Each claim with `why` names one reason per false outcome (issue 17: the reason wherever it
+    fails), and none where it holds: the counts match the claim's own outcomes."""
+    rows = fast_rows()
+    for claim in mx.CLAIMS:
+        if claim.why is None:
+            continue
+        for group in claim.groups:
+            for (_, terrain), unit in mx.units(rows, group):
+                false = sum(o is False for o in claim.check(unit, terrain, group))
+                reasons = [w for w in claim.why(unit, terrain, group) if w is not None]
+                assert len(reasons) == false, (claim.key, group, terrain, reasons)
+                assert not any("predate" in w for w in reasons), (claim.key, reasons)   # fresh rows have the bound
+
+
+def test_a_pair_where_the_cooperative_layer_never_acted_is_a_tie():
+    """Both runs ≥ 0.95 z0 of clearance and the cooperative one in q0 only: the clearance and the
+    reversal comparisons call it a tie; once the cooperative run left q0 they do not."""
+    base = {"status": "ok", "collided": False, "sim_time_s": 479.0, "pitch_reversals": 19,
+            "state_time_s.q0": 479.0, "state_time_s.q1": 0.0, "state_time_s.q2": 0.0, "state_time_s.q3": 0.0}
+    coop, pursuit = {**base, "min_clearance_m": 9.9}, {**base, "min_clearance_m": 9.9}
+    tf1 = {**base, "min_clearance_m": 9.0, "pitch_reversals": 40}
+    unit = {"sim-steep-tf1": tf1, "sim-steep-pursuit": pursuit, "sim-steep-cooperative": coop}
+    terrain = "corpus:vehicle/shelf_break-1"
+    for key in ("coop-clearance-vs-pursuit", "flutter-reduced"):
+        claim = mx.CLAIM[key]
+        assert claim.check(unit, terrain, "corpus-vehicle") == [False]
+        assert claim.why(unit, terrain, "corpus-vehicle")[0].startswith("a tie")
+    acted = {**coop, "state_time_s.q0": 400.0, "state_time_s.q3": 79.0}
+    unit["sim-steep-cooperative"] = acted
+    assert not mx.CLAIM["coop-clearance-vs-pursuit"].why(unit, terrain, "corpus-vehicle")[0].startswith("a tie")
+
+
+def test_the_altitude_reasons_tell_an_infeasible_bed_from_a_high_flight():
+    row = {"status": "ok", "altitude_p50_m": 18.0, "altitude_p95_m": 40.0, "bound_altitude_p50_m": 10.0,
+           "bound_altitude_p95_m": 25.0, "bound_climb_m": 50.0, "collided": True}
+    unit = {"sim-steep-cooperative": row}
+    p50, p95 = mx.CLAIM["coop-altitude-p50"], mx.CLAIM["coop-altitude-p95"]
+    assert p50.why(unit, None, "corpus-vehicle") == ["the run flew higher than the bound: its p50 above the "
+                                                     "bound's by 0.25–1 z0"]
+    assert p95.why(unit, None, "corpus-vehicle") == ["infeasible: the bound's p95 ≥ 2 z0"]
+    assert p95.feasible(unit, None, "corpus-vehicle") == [None]              # not counted where infeasible
+    assert p50.feasible(unit, None, "corpus-vehicle") == [False]
+    assert "farther ahead than the 25 m" in mx.CLAIM["coop-no-collision"].why(unit, None, "corpus-vehicle")[0]
+
+
+def test_an_older_csv_without_the_bound_columns_reads_them_as_none(tmp_path):
+    """The committed CSV may predate a path measure: its column reads as None, the rest as written."""
+    import csv
+
+    rows = mx.read_rows()[:3]
+    old = [c for c in mx.COLUMNS if c not in mx.BOUND_COLUMNS]
+    lines = list(csv.reader(mx.rows_to_csv(rows).splitlines()))
+    keep = [lines[0].index(c) for c in old]
+    path = tmp_path / "old.csv"
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        csv.writer(f, lineterminator="\n").writerows([[line[i] for i in keep] for line in lines])
+    back = mx.read_rows(path)
+    assert all(r[c] is None for r in back for c in mx.BOUND_COLUMNS)
+    assert [{c: r[c] for c in old} for r in back] == [{c: r[c] for c in old} for r in rows]
+
+
 @pytest.mark.parametrize("name", TANK)
 def test_tank_runs_stay_inside_the_tank(name):
     """The tank's far side (z = 0) is a wall (a solid ceiling): no run reaches or passes it."""
@@ -220,13 +305,18 @@ def test_claim_rate_bar_on_the_full_plan(key, group):
 
 @pytest.mark.slow
 def test_a_rerun_gives_the_committed_rows():
-    """Every 12th run of the plan (bundled and corpus), run again: the committed row exactly."""
+    """Every 12th run of the plan (bundled and corpus), run again: the committed row exactly, on the
+    columns the committed CSV holds (a path measure added since it was written is compared after
+    the next regeneration)."""
     committed = mx.read_rows()
+    with open(mx.DATA, encoding="utf-8") as f:
+        held = f.readline().strip().split(",")
     jobs = mx.plans()
     picked = list(range(0, len(jobs), 12))
     fresh, _ = mx.run_all([jobs[i] for i in picked], workers=None)
     for i, row in zip(picked, fresh):
-        assert mx.normalise(row) == committed[i], (i, jobs[i][1].name, jobs[i][1].seed, jobs[i][1].terrain)
+        got = {c: v for c, v in mx.normalise(row).items() if c in held}
+        assert got == {c: committed[i][c] for c in held}, (i, jobs[i][1].name, jobs[i][1].seed, jobs[i][1].terrain)
 
 
 # --------------------------------------------------------------------------- one source of truth
