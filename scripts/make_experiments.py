@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import importlib
 import io
 import json
@@ -1071,7 +1072,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="run every corpus profile × seeds 0-19 (hours): docs/data/experiments-full.csv "
                              "and the claims' rates on stdout; the page keeps its declared subset")
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--limit", type=int, default=None, metavar="N",
+                        help="with --full: run at most N of the runs not yet in docs/data/experiments-full.csv, "
+                             "then stop (run again to go on)")
     args = parser.parse_args(argv)
+    if args.limit is not None and args.limit < 1:
+        parser.error(f"--limit must be a positive number of runs, got {args.limit}")
     if args.full and (args.check or args.render):
         parser.error("--full runs the full plan; it does not combine with --check or --render")
     if args.check or args.render:
@@ -1085,9 +1091,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         _write(DOC, fresh)
         return 0
-    plan = FULL_GROUPS if args.full else GROUPS
-    jobs = plans(plan)
     workers = args.workers or os.cpu_count() or 1
+    if args.full:
+        return run_full(workers, args.limit)
+    if args.limit is not None:
+        parser.error("--limit pieces the --full plan; the page's plan is run whole")
+    plan = GROUPS
+    jobs = plans(plan)
     start = time.perf_counter()
 
     def progress(done: int, total: int) -> None:
@@ -1101,18 +1111,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  for g in plan}}
     failed = [r for r in rows if r["status"] != "ok"]
     DATA.parent.mkdir(parents=True, exist_ok=True)
-    if args.full:
-        _write(FULL_DATA, rows_to_csv(rows))
-        _write(FULL_TIMING, json.dumps(timing, indent=2) + "\n")
-        print("\n\n".join([render_claims(rows, "vehicle", plan), render_claims(rows, "tank", plan),
-                           render_reasons(rows, plan), render_measures(rows, plan), render_runs(rows, plan)]))
-        below = [f"{c.key} in {g}: {k}/{n}, the bar is {c.rate_bars[g]:.0%}" for c, g, k, n in rate_verdicts(rows)
-                 if c.expect[g] == "rate" and k < c.rate_bars[g] * n]
-        for line in below:
-            print(f"below its bar: {line}", file=sys.stderr)
-        print(f"{len(rows)} runs ({len(failed)} failed) in {wall:.0f} s on {workers} workers: "
-              f"{FULL_DATA.relative_to(ROOT)}", file=sys.stderr)
-        return 1 if below or failed else 0
     _write(DATA, rows_to_csv(rows))
     _write(TIMING, json.dumps(timing, indent=2) + "\n")
     _write(DOC, render_doc(DOC.read_text(encoding="utf-8"), read_rows(), timing))
@@ -1124,6 +1122,95 @@ def main(argv: Sequence[str] | None = None) -> int:
 def rate_verdicts(rows: Sequence[Mapping[str, Any]]) -> list[tuple[Claim, str, int, int]]:
     """(claim, group, true outcomes, outcomes) of every claim held to an issue's rate bar."""
     return [(c, g, *rate(c, g, rows)) for c in CLAIMS for g in c.groups if c.expect.get(g) in ("rate", "rate-xfail")]
+
+
+# ------------------------------------------------------------------------------------ --full, in pieces
+
+FULL_PIECE_RUNS = 20          # runs per worker between two writes of the full CSV (an interrupt loses at most these)
+
+
+def inputs_fingerprint() -> str:
+    """The sha256 of everything a row depends on: the package's files (aop/, agents/, plants/: the
+    code, the grammar, the bundled scenarios, the corpus) and this script. Runs are deterministic
+    per seed, so a row of the full CSV written under the same fingerprint is the row a rerun gives."""
+    digest = hashlib.sha256()
+    files = sorted(p for folder in ("aop", "agents", "plants") for p in (ROOT / folder).rglob("*")
+                   if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
+    for path in [*files, Path(__file__).resolve()]:
+        digest.update(path.relative_to(ROOT).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def _row_key(group: str, scenario: str, seed: int, terrain: str | None) -> tuple[str, str, int, str | None]:
+    return group, scenario, seed, terrain
+
+
+def collect_full(workers: int, limit: int | None = None) -> tuple[list[dict[str, Any]], int]:
+    """The rows of the full plan in docs/data/experiments-full.csv after running what is missing
+    (at most `limit` runs), and the plan's number of runs. Rows already in the CSV written under
+    the same `inputs_fingerprint` are kept and not run again (other inputs start it over); the rest
+    run in pieces of FULL_PIECE_RUNS per worker, the CSV (in the plan's order) and its timing
+    written after each piece, so an interrupted or `--limit`ed run goes on where it stopped."""
+    plan, jobs, key = FULL_GROUPS, plans(FULL_GROUPS), inputs_fingerprint()
+    done: dict[tuple, dict[str, Any]] = {}
+    timing: dict[str, Any] = {"runs": 0, "workers": workers, "wall_s": 0.0, "cpu_s": 0.0,
+                              "cpu_s_by_group": {g.name: 0.0 for g in plan}, "inputs_sha256": key}
+    if FULL_DATA.exists() and FULL_TIMING.exists():
+        previous = read_timing(FULL_TIMING)
+        if previous.get("inputs_sha256") == key:
+            done = {_row_key(r["group"], r["scenario"], r["seed"], r["terrain"]): r for r in read_rows(FULL_DATA)}
+            timing.update({k: previous[k] for k in ("wall_s", "cpu_s", "cpu_s_by_group") if k in previous})
+            print(f"{FULL_DATA.name}: {len(done)} rows of these inputs kept", file=sys.stderr)
+        else:
+            print(f"{FULL_DATA.name} was written from other inputs: starting over", file=sys.stderr)
+    order = [_row_key(g, s.name, s.seed, s.terrain) for g, s in jobs]
+    pending = [job for job, k in zip(jobs, order) if k not in done]
+    if limit is not None:
+        pending = pending[:limit]
+    start, piece = time.perf_counter(), FULL_PIECE_RUNS * workers
+    FULL_DATA.parent.mkdir(parents=True, exist_ok=True)
+    for first in range(0, len(pending), piece):
+        chunk = pending[first:first + piece]
+
+        def progress(n: int, total: int) -> None:
+            print(f"\r{first + n}/{len(pending)} runs, {time.perf_counter() - start:.0f} s", end="",
+                  file=sys.stderr, flush=True)
+
+        began = time.perf_counter()
+        rows, cpu = run_all(chunk, workers, progress)
+        timing["wall_s"] = round(timing["wall_s"] + time.perf_counter() - began, 1)
+        for (group, _), row, seconds in zip(chunk, rows, cpu):
+            done[_row_key(group, row["scenario"], row["seed"], row["terrain"])] = row
+            timing["cpu_s_by_group"][group] = round(timing["cpu_s_by_group"].get(group, 0.0) + seconds, 1)
+        timing["cpu_s"] = round(sum(timing["cpu_s_by_group"].values()), 1)
+        timing["runs"] = sum(k in done for k in order)
+        _write(FULL_DATA, rows_to_csv([done[k] for k in order if k in done]))
+        _write(FULL_TIMING, json.dumps(timing, indent=2) + "\n")
+    if pending:
+        print(file=sys.stderr)
+    return [done[k] for k in order if k in done], len(jobs)
+
+
+def run_full(workers: int, limit: int | None = None) -> int:
+    """`--full`: `collect_full`, then the claims' tables on stdout once every run is done. Exit 0
+    (every run done, every met rate bar still met), 1 (a bar fell or a run failed), 3 (runs still
+    to do: run it again)."""
+    plan = FULL_GROUPS
+    rows, total = collect_full(workers, limit)
+    if len(rows) < total:
+        print(f"{len(rows)}/{total} runs of the full plan in {FULL_DATA.relative_to(ROOT)}: run "
+              "python scripts/make_experiments.py --full again to go on", file=sys.stderr)
+        return 3
+    print("\n\n".join([render_claims(rows, "vehicle", plan), render_claims(rows, "tank", plan),
+                       render_reasons(rows, plan), render_bound(rows, plan), render_measures(rows, plan),
+                       render_runs(rows, plan)]))
+    below = [f"{c.key} in {g}: {k}/{n}, the bar is {c.rate_bars[g]:.0%}" for c, g, k, n in rate_verdicts(rows)
+             if c.expect[g] == "rate" and k < c.rate_bars[g] * n]
+    for line in below:
+        print(f"below its bar: {line}", file=sys.stderr)
+    failed = [r for r in rows if r["status"] != "ok"]
+    print(f"{len(rows)} runs ({len(failed)} failed): {FULL_DATA.relative_to(ROOT)}", file=sys.stderr)
+    return 1 if below or failed else 0
 
 
 if __name__ == "__main__":

@@ -257,6 +257,34 @@ def test_the_committed_rows_are_the_plan_of_the_script():
     assert all(r["status"] == "ok" for r in rows)
 
 
+def test_the_full_plan_resumes_where_it_stopped(tmp_path, monkeypatch):
+    """`--full` in pieces: `--limit` runs part of the plan and says so (exit 3); the next call runs
+    only what is missing and keeps the rows it had, in the plan's order; other inputs start it over."""
+    plan = [replace(mx.GROUP["sim"], scenarios=["sim-steep-pursuit", "sim-steep-cooperative"], seeds=(0, 1),
+                    duration=1.0)]
+    ran: list[tuple[str, int]] = []
+
+    def in_process(jobs, workers, progress=None):      # the pool is the page's (fast_rows); this counts runs
+        ran.extend((spec.name, spec.seed) for _, spec in jobs)
+        return [mx.measure(job) for job in jobs], [0.5] * len(jobs)
+
+    monkeypatch.setattr(mx, "FULL_GROUPS", plan)
+    monkeypatch.setattr(mx, "FULL_DATA", tmp_path / "full.csv")
+    monkeypatch.setattr(mx, "FULL_TIMING", tmp_path / "full-timing.json")
+    monkeypatch.setattr(mx, "run_all", in_process)
+    monkeypatch.setattr(mx, "FULL_PIECE_RUNS", 1)        # a write after every run
+    rows, total = mx.collect_full(workers=1, limit=3)
+    assert (len(rows), total, len(ran)) == (3, 4, 3)
+    assert mx.read_rows(mx.FULL_DATA) == rows
+    rows, total = mx.collect_full(workers=1)
+    assert len(ran) == 4 and len(rows) == total == 4
+    assert [(r["scenario"], r["seed"]) for r in rows] == [(s.name, s.seed) for _, s in mx.plans(plan)]
+    assert mx.read_timing(mx.FULL_TIMING)["cpu_s"] == 2.0 and mx.read_timing(mx.FULL_TIMING)["runs"] == 4
+    assert mx.collect_full(workers=1)[0] == rows and len(ran) == 4        # nothing left to run
+    monkeypatch.setattr(mx, "inputs_fingerprint", lambda: "other inputs")
+    assert len(mx.collect_full(workers=1, limit=1)[0]) == 1 and len(ran) == 5
+
+
 def test_the_csv_reads_back_what_was_written(tmp_path):
     short = replace(mx.GROUP["tank"], scenarios=["tank-test4"], seeds=(3,))
     (group, spec), = mx.plans([short])
@@ -285,7 +313,12 @@ def test_claim_full_rate(key, group):
 
 @lru_cache(maxsize=1)
 def full_plan_rows() -> tuple[dict, ...]:
-    rows, _ = mx.run_all(mx.plans(mx.FULL_GROUPS), workers=None)
+    """The `--full` plan's rows: those docs/data/experiments-full.csv already holds for these inputs
+    (`python scripts/make_experiments.py --full [--limit N]`, run in pieces), the rest run now."""
+    import os
+
+    rows, total = mx.collect_full(workers=os.cpu_count() or 1)
+    assert len(rows) == total
     return tuple(rows)
 
 
