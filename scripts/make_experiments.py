@@ -5,12 +5,14 @@
     python scripts/make_experiments.py --check        # exit 1 if the doc's tables are stale w.r.t. the data
     python scripts/make_experiments.py --workers 4    # pool size (default: the machine's cores)
     python scripts/make_experiments.py --full         # every corpus profile × seeds 0-19 (hours)
+    python scripts/make_experiments.py --full --limit 500   # the same in pieces (resumes; exit 3 until done)
 
 The sweeps (GROUPS below) are plans of the sweep library (`aop.sweep.plan`): the bundled scenarios
 over noise seeds 0-19 on their own terrains, and tf1 / pursuit / cooperative and the eight tank tests
 over a declared subset of the terrain corpus (one profile of every kind, seeds 0-19), whole courses
 (`duration_s = "course"`); `--full` runs every corpus profile at seeds 0-19 instead (FULL_GROUPS)
-into docs/data/experiments-full.csv. Each run's row is the sweep's row (`aop.sweep.results.ok_row`)
+into docs/data/experiments-full.csv, resuming from the rows it holds for the same inputs
+(`collect_full`). Each run's row is the sweep's row (`aop.sweep.results.ok_row`)
 plus measures read from the run's true path that the summary does not hold (PATH_COLUMNS, below).
 The rows go to docs/data/experiments.csv; the claims (CLAIMS) are predicates over the rows of one
 seed on one terrain, and their rates are rendered between `<!-- generated:NAME -->` and
