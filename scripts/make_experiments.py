@@ -566,9 +566,8 @@ def _reversals_reason(c: Mapping[str, Any], p: Mapping[str, Any]) -> str:
         return "pursuit collided: its count covers a shorter run"
     layer = c["state_time_s.q1"] + c["state_time_s.q2"] + c["state_time_s.q3"]
     if layer > 0.25 * c["sim_time_s"]:
-        return ("the cooperative run switched maneuvers (q1–q3 for more than a quarter of it): each switch "
-                "turns the nose")
-    return "the cooperative run turned back more often in q0 (q1–q3 for less than a quarter of it)"
+        return "more reversals, the cooperative layer acting (q1–q3) for more than a quarter of the run"
+    return "more reversals, the cooperative layer acting (q1–q3) for less than a quarter of the run"
 
 
 def _cooperative_why(claim: str, reason: Callable[[Mapping[str, Any]], str]) -> Callable[..., list[str | None]]:
@@ -586,9 +585,9 @@ def _collision_reason(r: Mapping[str, Any]) -> str:
     if climb is None:
         return "collided (the rows predate the feasibility bound)"
     if climb > COLLISION_SIM_M:
-        return ("collided where a climb at γmax must begin farther ahead than the 25 m collision limit "
-                "(the bound's longest climb is longer)")
-    return "collided where every climb of the bound begins within the 25 m collision limit"
+        return ("collided on a stretch that asks for a climb at γmax begun farther ahead than the 25 m "
+                "collision limit (the bound's longest climb)")
+    return "collided on a stretch where every climb of the bound begins within the 25 m collision limit"
 
 
 def _above_bound(r: Mapping[str, Any], key: str, bound: float) -> str:

@@ -200,7 +200,7 @@ def test_the_altitude_reasons_tell_an_infeasible_bed_from_a_high_flight():
     assert p95.why(unit, None, "corpus-vehicle") == ["infeasible: the bound's p95 ≥ 2 z0"]
     assert p95.feasible(unit, None, "corpus-vehicle") == [None]              # not counted where infeasible
     assert p50.feasible(unit, None, "corpus-vehicle") == [False]
-    assert "farther ahead than the 25 m" in mx.CLAIM["coop-no-collision"].why(unit, None, "corpus-vehicle")[0]
+    assert "begun farther ahead than the 25 m" in mx.CLAIM["coop-no-collision"].why(unit, None, "corpus-vehicle")[0]
 
 
 def test_an_older_csv_without_the_bound_columns_reads_them_as_none(tmp_path):
