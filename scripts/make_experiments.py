@@ -5,12 +5,14 @@
     python scripts/make_experiments.py --check        # exit 1 if the doc's tables are stale w.r.t. the data
     python scripts/make_experiments.py --workers 4    # pool size (default: the machine's cores)
     python scripts/make_experiments.py --full         # every corpus profile × seeds 0-19 (hours)
+    python scripts/make_experiments.py --full --limit 500   # the same in pieces (resumes; exit 3 until done)
 
 The sweeps (GROUPS below) are plans of the sweep library (`aop.sweep.plan`): the bundled scenarios
 over noise seeds 0-19 on their own terrains, and tf1 / pursuit / cooperative and the eight tank tests
 over a declared subset of the terrain corpus (one profile of every kind, seeds 0-19), whole courses
 (`duration_s = "course"`); `--full` runs every corpus profile at seeds 0-19 instead (FULL_GROUPS)
-into docs/data/experiments-full.csv. Each run's row is the sweep's row (`aop.sweep.results.ok_row`)
+into docs/data/experiments-full.csv, resuming from the rows it holds for the same inputs
+(`collect_full`). Each run's row is the sweep's row (`aop.sweep.results.ok_row`)
 plus measures read from the run's true path that the summary does not hold (PATH_COLUMNS, below).
 The rows go to docs/data/experiments.csv; the claims (CLAIMS) are predicates over the rows of one
 seed on one terrain, and their rates are rendered between `<!-- generated:NAME -->` and
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import importlib
 import io
 import json
@@ -54,6 +57,7 @@ CORPUS_SEEDS = tuple(range(20))
 VEHICLE_PROFILES = "corpus:vehicle/*-1"
 TANK_PROFILES = "corpus:tank/*-1"
 Z0_SIM, Z0_TANK = 10.0, 3.0                  # the bundled scenarios' guidance.z0_m
+COLLISION_SIM_M = 25.0                       # the simulations' limit_collision_m (§4.3's 25 m)
 STEEP_WALL_DEG = 60.0                        # a bed segment steeper than this is a wall (wall contact)
 
 
@@ -103,11 +107,10 @@ SUMMARY_COLUMNS = ["sim_time_s", "distance_m", "collided", "collision_time_s", "
                    "state_time_s.q0", "state_time_s.q1", "state_time_s.q2", "state_time_s.q3",
                    "trace_sha256"]
 PATH_COLUMNS = ["shallowest_m", "deepest_m", "plate_clearance_m", "valley_depth_m", "valley_threshold_m",
-                "deep_surface_time_s", "wall_clearance_m"]
+                "deep_surface_time_s", "wall_clearance_m", "bound_altitude_p50_m", "bound_altitude_p95_m",
+                "bound_climb_m"]
+BOUND_COLUMNS = PATH_COLUMNS[-3:]             # the feasibility bound's (`feasibility_bound`)
 COLUMNS = ID_COLUMNS + SUMMARY_COLUMNS + PATH_COLUMNS
-_BOOL = {"collided", "surfaced"}
-_INT = {"seed", "pitch_reversals"}
-_TEXT = {"group", "scenario", "terrain", "status", "error", "trace_sha256"}
 
 
 # ------------------------------------------------------------------------------------ the runs
@@ -201,6 +204,26 @@ def wall_clearance(terrain, x, z) -> float | None:
     return float(min(d.min(), np.min(np.abs(z - terrain.ceiling))))
 
 
+def feasibility_bound(terrain, x, z0: float, max_pitch_rad: float) -> dict[str, float | None]:
+    """The feasibility bound of the altitude claims over the run's samples `x` (docs/metrics.md,
+    `aop.scenario.feasible`): the altitude p50 and p95 of the deepest path that keeps z0 above the
+    bed with its slope within tan γmax, and its longest climb at that slope. γmax is the pilot's pitch
+    command limit (`GuidanceParams.pitch_limit`: 30° for the vehicle; for the carriage atan(v_max /
+    U), its path slope exactly): the autopilot holds the pitch a little under the command (26.6° at
+    most on the bundled runs), so no run of this guidance flies a steeper path for long and the bound
+    is what the best such vehicle could do. The path is clamped to the ceiling (the sea surface or
+    the tank's far side). None for a terrain with obstacle polygons (the bundled tank's plate: the
+    bound follows the profile only)."""
+    from aop.scenario.feasible import bound_percentiles, longest_climb
+
+    if terrain.obstacles or len(x) == 0:
+        return dict.fromkeys(BOUND_COLUMNS)
+    slope = math.tan(max_pitch_rad)
+    args = (terrain.profile_x, terrain.profile_depth, x, z0, slope, terrain.ceiling)
+    p50, p95 = bound_percentiles(*args)
+    return {"bound_altitude_p50_m": p50, "bound_altitude_p95_m": p95, "bound_climb_m": longest_climb(*args)}
+
+
 def measure(job: tuple[str, Any]) -> dict[str, Any]:
     """Run one spec; its CSV row (the sweep row's columns of COLUMNS plus the path measures)."""
     return _timed(job)[0]
@@ -233,6 +256,9 @@ def _timed(job: tuple[str, Any]) -> tuple[dict[str, Any], float]:
                  "valley_threshold_m": None if valley is None else valley[1],
                  "deep_surface_time_s": deep_surface_time(terrain, traj["t"], x, z, z0),
                  "wall_clearance_m": wall_clearance(terrain, x, z)}
+        pilot = result.built.pilot
+        if pilot is not None:
+            extra.update(feasibility_bound(terrain, x, z0, pilot.laws.params.pitch_limit))
     row = {**row, "group": group, **extra}
     return {key: row.get(key) for key in COLUMNS}, time.process_time() - cpu
 
@@ -265,46 +291,42 @@ def run_all(jobs: Sequence[tuple[str, Any]], workers: int | None,
 
 # ------------------------------------------------------------------------------------ the CSV
 
-def _cell(value: Any) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+# The cells are the sweep's (`aop.sweep.results.to_cell` / `from_cell`: repr floats, true/false,
+# JSON lists), so a row reads back exactly; the group's name is text as the sweep's own text columns.
+def _text_columns() -> frozenset[str]:
+    from aop.sweep.results import TEXT_COLUMNS
 
-
-def _value(column: str, text: str) -> Any:
-    if text == "":
-        return None
-    if column in _TEXT:
-        return text
-    if column in _BOOL:
-        return text == "true"
-    if column in _INT:
-        return int(text)
-    return float(text)
+    return TEXT_COLUMNS | {"group"}
 
 
 def rows_to_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    from aop.sweep.results import to_cell
+
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(COLUMNS)
     for row in rows:
-        writer.writerow([_cell(row.get(c)) for c in COLUMNS])
+        writer.writerow([to_cell(row.get(c)) for c in COLUMNS])
     return out.getvalue()
 
 
 def read_rows(path: Path = DATA) -> list[dict[str, Any]]:
+    """The rows of a CSV written by `rows_to_csv`. A column of COLUMNS the file lacks (a CSV written
+    before that path measure existed) reads as None in every row, so an older CSV still renders."""
+    from aop.sweep.results import from_cell
+
+    text = _text_columns()
     with open(path, newline="", encoding="utf-8") as f:
         reader = csv.DictReader(f)
-        return [{c: _value(c, r[c]) for c in COLUMNS} for r in reader]
+        return [{c: from_cell(c, r.get(c) or "", text) for c in COLUMNS} for r in reader]
 
 
 def normalise(row: Mapping[str, Any]) -> dict[str, Any]:
     """A fresh row as it reads back from the CSV (floats exact through repr; ints, bools kept)."""
-    return {c: _value(c, _cell(row.get(c))) for c in COLUMNS}
+    from aop.sweep.results import from_cell, to_cell
+
+    text = _text_columns()
+    return {c: from_cell(c, to_cell(row.get(c)), text) for c in COLUMNS}
 
 
 # ------------------------------------------------------------------------------------ the claims
@@ -363,7 +385,9 @@ class Claim:
     and mark that a strict expected failure; `reason` says why), or an issue's bar as a rate: "rate"
     (at least `rate_bars[group]` of the outcomes true, met today) or "rate-xfail" (the same bar, not
     met today: a strict expected failure that flips when the guidance reaches it). `why`, when
-    given, names the reason of each false outcome (the page counts them).
+    given, names the reason of each false outcome (the page counts them). `feasible`, when given,
+    is `check` restricted to the units where the feasibility bound itself meets the claim's bar
+    (docs/metrics.md): reported beside the rate, never in place of it.
     """
 
     key: str
@@ -378,6 +402,7 @@ class Claim:
     reason: str = ""
     rate_bars: Mapping[str, float] = field(default_factory=dict)  # group -> least fraction of true outcomes
     why: Callable[..., list[str | None]] | None = None          # the reason of each false outcome
+    feasible: Check | None = None         # the outcomes on the units where the feasibility bound meets the bar
 
 
 def _sim_roles(group: str, smooth: bool) -> tuple[str, str, str]:
@@ -501,6 +526,120 @@ def _at_wall(r: Mapping[str, Any]) -> bool:
     return r["wall_clearance_m"] is not None and r["wall_clearance_m"] - r["min_clearance_m"] < 0.01
 
 
+
+def _tie(c: Mapping[str, Any], p: Mapping[str, Any]) -> bool:
+    """The cooperative layer never acted: the cooperative run stayed in q0 (terrain following, the
+    law pursuit flies) and both runs kept at least 0.95 z0 of clearance, so the pair compares two
+    flights of one law (shelf_break-1)."""
+    return (c["state_time_s.q1"] + c["state_time_s.q2"] + c["state_time_s.q3"] == 0.0
+            and not c["collided"] and not p["collided"]
+            and min(c["min_clearance_m"], p["min_clearance_m"]) >= 0.95 * Z0_SIM)
+
+
+def _pair_why(claim: str, reason: Callable[[Mapping[str, Any], Mapping[str, Any]], str]) -> Callable[..., list[str | None]]:
+    """A `why` of the claim `claim` over the (pursuit, cooperative) pair of a steep unit:
+    `reason(coop, pursuit)` where the claim's outcome is false (it is called only there)."""
+    def why(u: Unit, terrain: str | None, group: str = "sim") -> list[str | None]:
+        if not _steep_only(group, terrain) or not all(s in u for s in LAWS) or not _ok(*(u[s] for s in LAWS)):
+            return [None]
+        outcome = CLAIM[claim].check(u, terrain, group)[0]
+        if outcome is None or outcome:
+            return [None]
+        return [reason(u["sim-steep-cooperative"], u["sim-steep-pursuit"])]
+    return why
+
+
+def _clearance_reason(c: Mapping[str, Any], p: Mapping[str, Any]) -> str:
+    if _tie(c, p):
+        return "a tie: the cooperative layer never acted (q0 only, both ≥ 0.95 z0 of clearance)"
+    if c["collided"] and p["collided"]:
+        return "both collided"
+    if c["collided"]:
+        return "the cooperative run collided, pursuit did not"
+    return "the cooperative run passed closer to the bed than pursuit"
+
+
+def _reversals_reason(c: Mapping[str, Any], p: Mapping[str, Any]) -> str:
+    if _tie(c, p):
+        return "a tie: the cooperative layer never acted (q0 only, both ≥ 0.95 z0 of clearance)"
+    if p["collided"] and not c["collided"]:
+        return "pursuit collided: its count covers a shorter run"
+    layer = c["state_time_s.q1"] + c["state_time_s.q2"] + c["state_time_s.q3"]
+    if layer > 0.25 * c["sim_time_s"]:
+        return "more reversals, the cooperative layer acting (q1–q3) for more than a quarter of the run"
+    return "more reversals, the cooperative layer acting (q1–q3) for less than a quarter of the run"
+
+
+def _cooperative_why(claim: str, reason: Callable[[Mapping[str, Any]], str]) -> Callable[..., list[str | None]]:
+    """A `why` of the claim `claim` over each cooperative run of the unit: `reason(row)` where its
+    outcome is false."""
+    def why(u: Unit, terrain: str | None, group: str = "sim") -> list[str | None]:
+        runs = [s for s in COOPERATIVE if s in u]
+        got = CLAIM[claim].check(u, terrain, group)
+        return [None if o is None or o else reason(u[s]) for s, o in zip(runs, got)]
+    return why
+
+
+def _collision_reason(r: Mapping[str, Any]) -> str:
+    climb = r["bound_climb_m"]
+    if climb is None:
+        return "collided (the rows predate the feasibility bound)"
+    if climb > COLLISION_SIM_M:
+        return ("collided on a stretch that asks for a climb at γmax begun farther ahead than the 25 m "
+                "collision limit (the bound's longest climb)")
+    return "collided on a stretch where every climb of the bound begins within the 25 m collision limit"
+
+
+def _above_bound(r: Mapping[str, Any], key: str, bound: float) -> str:
+    by = (r[f"altitude_{key}_m"] - bound) / Z0_SIM
+    band = "less than 0.25 z0" if by < 0.25 else "0.25–1 z0" if by < 1.0 else "z0 or more"
+    return f"the run flew higher than the bound: its {key} above the bound's by {band}"
+
+
+def _p50_reason(r: Mapping[str, Any]) -> str:
+    bound = r["bound_altitude_p50_m"]
+    if bound is None:
+        return "the rows predate the feasibility bound"
+    if abs(bound - Z0_SIM) > 0.25 * Z0_SIM:
+        return "infeasible: the bound's p50 is outside ±25 % of z0"
+    if r["altitude_p50_m"] < 0.75 * Z0_SIM:
+        return "the run flew lower than 0.75 z0 where the bound holds it"
+    return _above_bound(r, "p50", bound)
+
+
+def _p95_reason(r: Mapping[str, Any]) -> str:
+    bound = r["bound_altitude_p95_m"]
+    if bound is None:
+        return "the rows predate the feasibility bound"
+    if bound >= 2 * Z0_SIM:
+        return "infeasible: the bound's p95 ≥ 2 z0"
+    return _above_bound(r, "p95", bound)
+
+
+def _p50_holds(r: Mapping[str, Any]) -> bool:
+    return r["altitude_p50_m"] is not None and abs(r["altitude_p50_m"] - Z0_SIM) <= 0.25 * Z0_SIM
+
+
+def _p95_holds(r: Mapping[str, Any]) -> bool:
+    return r["altitude_p95_m"] is not None and r["altitude_p95_m"] < 2 * Z0_SIM
+
+
+def _feasible_p50(r: Mapping[str, Any]) -> bool:
+    return r["bound_altitude_p50_m"] is not None and abs(r["bound_altitude_p50_m"] - Z0_SIM) <= 0.25 * Z0_SIM
+
+
+def _feasible_p95(r: Mapping[str, Any]) -> bool:
+    return r["bound_altitude_p95_m"] is not None and r["bound_altitude_p95_m"] < 2 * Z0_SIM
+
+
+def _each_feasible(feasible: Callable[[Mapping[str, Any]], bool],
+                   predicate: Callable[[Mapping[str, Any]], bool]) -> Check:
+    """`_each_cooperative(predicate)` on the cooperative runs whose bound meets the bar (`feasible`)."""
+    def check(u: Unit, terrain: str | None, group: str = "sim") -> list[bool | None]:
+        return [predicate(u[s]) if _ok(u[s]) and feasible(u[s]) else None for s in COOPERATIVE if s in u]
+    return check
+
+
 CLAIMS: list[Claim] = [
     Claim("smooth-like-pursuit", "Smooth terrain: the cooperative guidance flies like velocity pursuit",
           "Figs. 5, 8",
@@ -583,11 +722,10 @@ CLAIMS: list[Claim] = [
           ["sim", "corpus-vehicle"], _each_cooperative(lambda r: r["deep_surface_time_s"] == 0.0)),
     Claim("coop-altitude-p50", "… altitude p50 within ±25 % of z0 (issue 17)", "§4.3",
           "each cooperative run: altitude p50 within 0.75 z0 … 1.25 z0", ["sim", "corpus-vehicle"],
-          _each_cooperative(lambda r: r["altitude_p50_m"] is not None
-                            and abs(r["altitude_p50_m"] - Z0_SIM) <= 0.25 * Z0_SIM)),
+          _each_cooperative(_p50_holds), feasible=_each_feasible(_feasible_p50, _p50_holds)),
     Claim("coop-altitude-p95", "… altitude p95 below 2·z0 (issue 17)", "§4.3",
           "each cooperative run: altitude p95 < 2 z0", ["sim", "corpus-vehicle"],
-          _each_cooperative(lambda r: r["altitude_p95_m"] is not None and r["altitude_p95_m"] < 2 * Z0_SIM)),
+          _each_cooperative(_p95_holds), feasible=_each_feasible(_feasible_p95, _p95_holds)),
     Claim("coop-clearance-vs-pursuit", "Cooperative against pursuit: larger minimum clearance (issue 17)",
           "Fig. 8", "each (pursuit, cooperative) pair on one terrain and seed: the cooperative run's minimum "
           "clearance is larger (corpus: every profile but the smooth one)", ["sim", "corpus-vehicle"],
@@ -640,7 +778,12 @@ HOLD: dict[tuple[str, str], tuple] = {
 }
 # Claims with no outcome on the fast subset (its one vehicle profile is not smooth): not asserted there.
 FAST_NOT_APPLICABLE = {("smooth-like-pursuit", "corpus-vehicle")}
-WHY = {"dives-deeper": _deeper_why, "tests5-6-vs-2-3": _tests56_why}
+WHY = {"dives-deeper": _deeper_why, "tests5-6-vs-2-3": _tests56_why,
+       "coop-no-collision": _cooperative_why("coop-no-collision", _collision_reason),
+       "coop-altitude-p50": _cooperative_why("coop-altitude-p50", _p50_reason),
+       "coop-altitude-p95": _cooperative_why("coop-altitude-p95", _p95_reason),
+       "coop-clearance-vs-pursuit": _pair_why("coop-clearance-vs-pursuit", _clearance_reason),
+       "flutter-reduced": _pair_why("flutter-reduced", _reversals_reason)}
 
 
 def _held(claim: Claim) -> Claim:
@@ -718,8 +861,51 @@ def render_claims(rows: Sequence[Mapping[str, Any]], scale: str, plan: Sequence[
                     "xfail": " (xfail)",
                     "rate": f" (bar {pct})",
                     "rate-xfail": f" (bar {pct}: xfail)"}.get(expect, "")
-            cells.append(f"**{k}/{n}**{note}" if n else "–")
+            cells.append((f"**{k}/{n}**{note}" if n else "–") + _feasible_note(claim, g, rows))
         lines.append(f"| {claim.paper} | {claim.section} | {claim.criterion} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _has_bound(rows: Iterable[Mapping[str, Any]], group: str) -> bool:
+    """Whether the group's rows hold the feasibility bound (a CSV written before it does not)."""
+    return any(r["group"] == group and r["bound_altitude_p50_m"] is not None for r in rows)
+
+
+def _feasible_note(claim: Claim, group: str, rows: Sequence[Mapping[str, Any]]) -> str:
+    """"; where the bound meets the bar: k/n" for a claim with a feasibility restriction."""
+    if claim.feasible is None or not _has_bound(rows, group):
+        return ""
+    got = [o for (_, terrain), unit in units(rows, group) for o in claim.feasible(unit, terrain, group)
+           if o is not None]
+    return f"; where the bound meets the bar: {sum(got)}/{len(got)}"
+
+
+def render_bound(rows: Sequence[Mapping[str, Any]], plan: Sequence[Group] = GROUPS) -> str:
+    """Per vehicle profile (the bundled terrains by their cooperative scenario) and over its
+    cooperative runs: the feasibility bound's altitude percentiles and longest climb, how many runs'
+    bounds meet the p50 and p95 bars, the runs' own percentiles and the claims' counts."""
+    lines = ["| runs | profile | n | bound p50 (median) m | bound p95 (median, max) m | bound's longest climb "
+             "(max) m | bound meets p50 / p95 bar | cooperative p50 (median) m | cooperative p95 (median) m "
+             "| p50 claim | p95 claim |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for group in plan:
+        if group.name not in ("sim", "corpus-vehicle"):
+            continue
+        profiles: dict[str, list[Mapping[str, Any]]] = {}
+        for r in rows:
+            if r["group"] == group.name and r["scenario"] in COOPERATIVE and r["status"] == "ok":
+                name = r["terrain"].split("/", 1)[1] if r["terrain"] else f"{r['scenario']} (its own)"
+                profiles.setdefault(name, []).append(r)
+        for name, mine in profiles.items():
+            b50 = [r["bound_altitude_p50_m"] for r in mine if r["bound_altitude_p50_m"] is not None]
+            b95 = [r["bound_altitude_p95_m"] for r in mine if r["bound_altitude_p95_m"] is not None]
+            climb = [r["bound_climb_m"] for r in mine if r["bound_climb_m"] is not None]
+            meets = (f"{sum(map(_feasible_p50, mine))} / {sum(map(_feasible_p95, mine))}" if b50 else "–")
+            lines.append(
+                f"| {group.title} | {name} | {len(mine)} | {_fmt(_median(b50))} | "
+                f"{_fmt(_median(b95))}, {_fmt(max(b95) if b95 else None)} | {_fmt(max(climb) if climb else None, 1)} | "
+                f"{meets} | {_fmt(_median([r['altitude_p50_m'] for r in mine]))} | "
+                f"{_fmt(_median([r['altitude_p95_m'] for r in mine]))} | "
+                f"{sum(map(_p50_holds, mine))}/{len(mine)} | {sum(map(_p95_holds, mine))}/{len(mine)} |")
     return "\n".join(lines)
 
 
@@ -854,6 +1040,7 @@ def render_bundled_seed(rows: Sequence[Mapping[str, Any]], seed: int = 1) -> str
 def sections(rows: Sequence[Mapping[str, Any]], timing: Mapping[str, Any]) -> dict[str, str]:
     return {"plan": render_plan(rows, timing), "claims-vehicle": render_claims(rows, "vehicle"),
             "claims-tank": render_claims(rows, "tank"), "reasons": render_reasons(rows),
+            "bound": render_bound(rows),
             "measures": render_measures(rows), "runs": render_runs(rows), "seed1": render_bundled_seed(rows)}
 
 
@@ -886,7 +1073,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="run every corpus profile × seeds 0-19 (hours): docs/data/experiments-full.csv "
                              "and the claims' rates on stdout; the page keeps its declared subset")
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--limit", type=int, default=None, metavar="N",
+                        help="with --full: run at most N of the runs not yet in docs/data/experiments-full.csv, "
+                             "then stop (run again to go on)")
     args = parser.parse_args(argv)
+    if args.limit is not None and args.limit < 1:
+        parser.error(f"--limit must be a positive number of runs, got {args.limit}")
     if args.full and (args.check or args.render):
         parser.error("--full runs the full plan; it does not combine with --check or --render")
     if args.check or args.render:
@@ -900,9 +1092,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         _write(DOC, fresh)
         return 0
-    plan = FULL_GROUPS if args.full else GROUPS
-    jobs = plans(plan)
     workers = args.workers or os.cpu_count() or 1
+    if args.full:
+        return run_full(workers, args.limit)
+    if args.limit is not None:
+        parser.error("--limit pieces the --full plan; the page's plan is run whole")
+    plan = GROUPS
+    jobs = plans(plan)
     start = time.perf_counter()
 
     def progress(done: int, total: int) -> None:
@@ -916,18 +1112,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  for g in plan}}
     failed = [r for r in rows if r["status"] != "ok"]
     DATA.parent.mkdir(parents=True, exist_ok=True)
-    if args.full:
-        _write(FULL_DATA, rows_to_csv(rows))
-        _write(FULL_TIMING, json.dumps(timing, indent=2) + "\n")
-        print("\n\n".join([render_claims(rows, "vehicle", plan), render_claims(rows, "tank", plan),
-                           render_reasons(rows, plan), render_measures(rows, plan), render_runs(rows, plan)]))
-        below = [f"{c.key} in {g}: {k}/{n}, the bar is {c.rate_bars[g]:.0%}" for c, g, k, n in rate_verdicts(rows)
-                 if c.expect[g] == "rate" and k < c.rate_bars[g] * n]
-        for line in below:
-            print(f"below its bar: {line}", file=sys.stderr)
-        print(f"{len(rows)} runs ({len(failed)} failed) in {wall:.0f} s on {workers} workers: "
-              f"{FULL_DATA.relative_to(ROOT)}", file=sys.stderr)
-        return 1 if below or failed else 0
     _write(DATA, rows_to_csv(rows))
     _write(TIMING, json.dumps(timing, indent=2) + "\n")
     _write(DOC, render_doc(DOC.read_text(encoding="utf-8"), read_rows(), timing))
@@ -939,6 +1123,95 @@ def main(argv: Sequence[str] | None = None) -> int:
 def rate_verdicts(rows: Sequence[Mapping[str, Any]]) -> list[tuple[Claim, str, int, int]]:
     """(claim, group, true outcomes, outcomes) of every claim held to an issue's rate bar."""
     return [(c, g, *rate(c, g, rows)) for c in CLAIMS for g in c.groups if c.expect.get(g) in ("rate", "rate-xfail")]
+
+
+# ------------------------------------------------------------------------------------ --full, in pieces
+
+FULL_PIECE_RUNS = 20          # runs per worker between two writes of the full CSV (an interrupt loses at most these)
+
+
+def inputs_fingerprint() -> str:
+    """The sha256 of everything a row depends on: the package's files (aop/, agents/, plants/: the
+    code, the grammar, the bundled scenarios, the corpus) and this script. Runs are deterministic
+    per seed, so a row of the full CSV written under the same fingerprint is the row a rerun gives."""
+    digest = hashlib.sha256()
+    files = sorted(p for folder in ("aop", "agents", "plants") for p in (ROOT / folder).rglob("*")
+                   if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
+    for path in [*files, Path(__file__).resolve()]:
+        digest.update(path.relative_to(ROOT).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def _row_key(group: str, scenario: str, seed: int, terrain: str | None) -> tuple[str, str, int, str | None]:
+    return group, scenario, seed, terrain
+
+
+def collect_full(workers: int, limit: int | None = None) -> tuple[list[dict[str, Any]], int]:
+    """The rows of the full plan in docs/data/experiments-full.csv after running what is missing
+    (at most `limit` runs), and the plan's number of runs. Rows already in the CSV written under
+    the same `inputs_fingerprint` are kept and not run again (other inputs start it over); the rest
+    run in pieces of FULL_PIECE_RUNS per worker, the CSV (in the plan's order) and its timing
+    written after each piece, so an interrupted or `--limit`ed run goes on where it stopped."""
+    plan, jobs, key = FULL_GROUPS, plans(FULL_GROUPS), inputs_fingerprint()
+    done: dict[tuple, dict[str, Any]] = {}
+    timing: dict[str, Any] = {"runs": 0, "workers": workers, "wall_s": 0.0, "cpu_s": 0.0,
+                              "cpu_s_by_group": {g.name: 0.0 for g in plan}, "inputs_sha256": key}
+    if FULL_DATA.exists() and FULL_TIMING.exists():
+        previous = read_timing(FULL_TIMING)
+        if previous.get("inputs_sha256") == key:
+            done = {_row_key(r["group"], r["scenario"], r["seed"], r["terrain"]): r for r in read_rows(FULL_DATA)}
+            timing.update({k: previous[k] for k in ("wall_s", "cpu_s", "cpu_s_by_group") if k in previous})
+            print(f"{FULL_DATA.name}: {len(done)} rows of these inputs kept", file=sys.stderr)
+        else:
+            print(f"{FULL_DATA.name} was written from other inputs: starting over", file=sys.stderr)
+    order = [_row_key(g, s.name, s.seed, s.terrain) for g, s in jobs]
+    pending = [job for job, k in zip(jobs, order) if k not in done]
+    if limit is not None:
+        pending = pending[:limit]
+    start, piece = time.perf_counter(), FULL_PIECE_RUNS * workers
+    FULL_DATA.parent.mkdir(parents=True, exist_ok=True)
+    for first in range(0, len(pending), piece):
+        chunk = pending[first:first + piece]
+
+        def progress(n: int, total: int) -> None:
+            print(f"\r{first + n}/{len(pending)} runs, {time.perf_counter() - start:.0f} s", end="",
+                  file=sys.stderr, flush=True)
+
+        began = time.perf_counter()
+        rows, cpu = run_all(chunk, workers, progress)
+        timing["wall_s"] = round(timing["wall_s"] + time.perf_counter() - began, 1)
+        for (group, _), row, seconds in zip(chunk, rows, cpu):
+            done[_row_key(group, row["scenario"], row["seed"], row["terrain"])] = row
+            timing["cpu_s_by_group"][group] = round(timing["cpu_s_by_group"].get(group, 0.0) + seconds, 1)
+        timing["cpu_s"] = round(sum(timing["cpu_s_by_group"].values()), 1)
+        timing["runs"] = sum(k in done for k in order)
+        _write(FULL_DATA, rows_to_csv([done[k] for k in order if k in done]))
+        _write(FULL_TIMING, json.dumps(timing, indent=2) + "\n")
+    if pending:
+        print(file=sys.stderr)
+    return [done[k] for k in order if k in done], len(jobs)
+
+
+def run_full(workers: int, limit: int | None = None) -> int:
+    """`--full`: `collect_full`, then the claims' tables on stdout once every run is done. Exit 0
+    (every run done, every met rate bar still met), 1 (a bar fell or a run failed), 3 (runs still
+    to do: run it again)."""
+    plan = FULL_GROUPS
+    rows, total = collect_full(workers, limit)
+    if len(rows) < total:
+        print(f"{len(rows)}/{total} runs of the full plan in {FULL_DATA.relative_to(ROOT)}: run "
+              "python scripts/make_experiments.py --full again to go on", file=sys.stderr)
+        return 3
+    print("\n\n".join([render_claims(rows, "vehicle", plan), render_claims(rows, "tank", plan),
+                       render_reasons(rows, plan), render_bound(rows, plan), render_measures(rows, plan),
+                       render_runs(rows, plan)]))
+    below = [f"{c.key} in {g}: {k}/{n}, the bar is {c.rate_bars[g]:.0%}" for c, g, k, n in rate_verdicts(rows)
+             if c.expect[g] == "rate" and k < c.rate_bars[g] * n]
+    for line in below:
+        print(f"below its bar: {line}", file=sys.stderr)
+    failed = [r for r in rows if r["status"] != "ok"]
+    print(f"{len(rows)} runs ({len(failed)} failed): {FULL_DATA.relative_to(ROOT)}", file=sys.stderr)
+    return 1 if below or failed else 0
 
 
 if __name__ == "__main__":
