@@ -8,9 +8,10 @@ the mapper, the degraded mode without it, emerging and cruising. These functions
   whether it looks forward, the forward obstacle's point and the line of sight (LOS) to it, the
   distance to the reference point the mind holds, whether it has been passed and the LOS to it,
   whether the downward or an intermediate beam echoes and how far the downward beam reaches, how
-  long a beam has repeated the very same echo, how long the
-  downward beam missed its echo within the stale limit, when the newest ping came and where the
-  vehicle was (`ping`, `sample(t, x, z)`); `read.answer` turns
+  long a beam has repeated the very same echo, how long a beam has given no valid reading
+  (`beam.invalid.s`; meanwhile the laws see its last valid reading, never a lost one taken for open
+  water), how often the downward beam missed its echo within the stale limit, when the newest ping
+  came and where the vehicle was (`ping`, `sample(t, x, z)`); `read.answer` turns
   the mapper's answer into `mapper.free`, `mapper.point` and the LOS to it;
 - *act*: each maneuver computes its command with the guidance laws (agents/guidance.py, through
   the scenario's laws object) and sends it to the plant, and records what it is doing as
@@ -97,6 +98,10 @@ class PilotEnvironment:
     last_data: Any = None
     last_pitch_command: float | None = None
     beam_runs: dict[int, tuple[float, float, bool]] = field(default_factory=dict)  # since, range, echo
+    # per beam: its last valid reading (range, echo, max range), and since when (ping time) it has
+    # given none (absent while it is valid)
+    last_valid: dict[int, tuple[float, bool, float]] = field(default_factory=dict)
+    invalid_since: dict[int, float] = field(default_factory=dict)
     down_misses: list[float] = field(default_factory=list)  # ping times of the last stale_s
     # sonar health: the limit, the log of pilot.aop's B(sonar, ...) changes, the emerge's reckoning
     stale_s: float = DEFAULT_STALE_S
@@ -156,14 +161,15 @@ def perceive(ctx) -> bool:
         ctx.believe("collision.limit", float(p.collision_range))
         ctx.believe("margin", float(p.z0))
         ctx.believe("stale.limit", float(env.stale_s))
-    percept = Percept(data.x, data.z, data.theta, data.z_rate, np.asarray(data.ranges),
-                      np.asarray(data.echo), np.asarray(data.mount_deg))
+    if data is not env.last_data:
+        env.last_data, env.last_ping_at = data, ctx.now
+        _track_validity(env, data)
+        _track_beams(env, data)
+    ranges, echo, reach = _readings(env, data)
+    percept = Percept(data.x, data.z, data.theta, data.z_rate, ranges, echo, np.asarray(data.mount_deg))
     env.percept = percept
     env.samples += 1
     env.answer = None
-    if data is not env.last_data:
-        env.last_data, env.last_ping_at = data, ctx.now
-        _track_beams(env, data)
     fan = laws.fan(percept)
     looking = laws.forward_looking(percept)
     forward = laws.forward_point(percept) if looking else None
@@ -190,14 +196,44 @@ def perceive(ctx) -> bool:
     else:
         for fact in ("reference.distance", "reference.passed", "reference.los"):
             _drop(ctx, fact)
-    echo = np.asarray(data.echo)
     bed = [i for i in (laws.layout.down, *laws.layout.middle)]
     _set(ctx, "bed.echo", bool(echo[bed].any()))
     # how far the downward beam reaches (the range it reports when it hears nothing)
-    _set(ctx, "down.reach", float(data.max_range[laws.layout.down]))
+    _set(ctx, "down.reach", float(reach[laws.layout.down]))
     _set(ctx, "beam.frozen.s", float(_frozen(env, data)[1]))
+    _set(ctx, "beam.invalid.s", float(_invalid_for(env, data)[1]))
     _set(ctx, "down.misses", float(len(env.down_misses)))
     return True
+
+
+def _track_validity(env: PilotEnvironment, data: Any) -> None:
+    """Per beam the laws use: its last valid reading, and since when (ping time) it has had none."""
+    for i in env.laws.layout.fan_indices:
+        if data.beam_valid(i):
+            env.last_valid[i] = (float(data.ranges[i]), bool(data.echo[i]), float(data.max_range[i]))
+            env.invalid_since.pop(i, None)
+        else:
+            env.invalid_since.setdefault(i, float(data.time))
+
+
+def _readings(env: PilotEnvironment, data: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ranges, echo flags and reaches the laws see: each invalid beam's last valid reading (held
+    for at most stale_s: pilot.aop finds the data lost after that), or before any valid one, no echo
+    and no reach (a beam that never gave a reading tells nothing)."""
+    ranges = np.array(data.ranges, dtype=float)
+    echo = np.array(data.echo, dtype=bool)
+    reach = np.array(data.max_range, dtype=float)
+    for i in env.invalid_since:
+        ranges[i], echo[i], reach[i] = env.last_valid.get(i, (float(data.ranges[i]), False, 0.0))
+    return ranges, echo, reach
+
+
+def _invalid_for(env: PilotEnvironment, data: Any) -> tuple[int | None, float]:
+    """The beam that has given no valid reading longest, and for how long (ping time, s)."""
+    if not env.invalid_since:
+        return None, 0.0
+    since, beam = min((t, i) for i, t in env.invalid_since.items())
+    return beam, float(data.time - since)
 
 
 def _frozen(env: PilotEnvironment, data: Any) -> tuple[int | None, float]:
@@ -212,14 +248,16 @@ def _frozen(env: PilotEnvironment, data: Any) -> tuple[int | None, float]:
 def _track_beams(env: PilotEnvironment, data: Any) -> None:
     """For each beam the laws use, since when (ping time) it has read the very same echo (a beam
     without echo is not frozen: it sees nothing), and the ping times of the downward beam's missed
-    echoes within stale_s."""
+    echoes within stale_s (a lost reading is neither: it says nothing of the bed)."""
     layout = env.laws.layout
-    if not data.echo[layout.down]:
+    if not data.echo[layout.down] and data.beam_valid(layout.down):
         env.down_misses.append(float(data.time))
     while env.down_misses and data.time - env.down_misses[0] > env.stale_s:
         env.down_misses.pop(0)
     gated = getattr(data, "gated", ())
     for i in layout.fan_indices:
+        if not data.beam_valid(i):
+            continue
         rng, echo = float(data.ranges[i]), bool(data.echo[i])
         if gated and math.isfinite(gated[i]):   # an echo the sonar operator gated out is still
             rng, echo = float(gated[i]), True  # the transducer's reading: frozen if it repeats
@@ -459,6 +497,9 @@ def _lost_why(ctx, env: PilotEnvironment) -> str:
     if why == "beam.stuck" and env.last_data is not None:
         beam, _ = _frozen(env, env.last_data)
         return f"beam {layout.nominal_deg[beam]:g} stuck"
+    if why == "beam.invalid" and env.last_data is not None:
+        beam, _ = _invalid_for(env, env.last_data)
+        return f"beam {layout.nominal_deg[beam]:g} invalid"
     if why == "down.beam.missing":
         return f"beam {layout.nominal_deg[layout.down]:g} missing echoes"
     return "no new ping" if why == "no.new.ping" else str(why)

@@ -15,6 +15,11 @@ solid ceiling: the tank's far side); every other echo is `bed`. sonar.aop decide
 passes the data on with those echoes taken out — the beam reports no echo, its range the maximum
 range as for any beam without echo, and its `max_range` the gate (the ceiling's range less the
 margin), so that the mapper marks free only the water the beam did see.
+
+Lost readings. A transducer whose built-in test flags its reading invalid (`SonarData.valid`, a
+drop-out) saw nothing at all: `read.echo.sounders` (sense) counts such beams, and sonar.aop has
+`withhold.invalid.beams` (act) pass the data on with each one's `max_range` 0, so the mapper marks no
+water free for it, and with the flag kept, so the pilot can tell a lost reading from open water.
 """
 
 from __future__ import annotations
@@ -81,7 +86,8 @@ def believed_data(ctx) -> Any | None:
 @actions.primitive("read.echo.sounders", instructions=400)
 def read_echo_sounders(ctx) -> bool:
     """Believe `data` = the newest ping (nothing to do before the first one arrives, nor when the
-    newest ping is already the one believed, gated or not)."""
+    newest ping is already the one believed, gated or not), and `beams.invalid`, how many of its
+    beams gave no valid reading."""
     ping = ctx.belief("ping")
     if ping is None:
         return False
@@ -90,6 +96,23 @@ def read_echo_sounders(ctx) -> bool:
         return True                       # `data` already holds this ping (perhaps gated)
     if ctx.belief("data") is not ping:
         ctx.believe("data", ping)
+    invalid = float(sum(not ping.beam_valid(i) for i in range(len(ping.ranges))))
+    if ctx.belief("beams.invalid", 0.0) != invalid:   # believed on a change only: the trace stays lean
+        ctx.believe("beams.invalid", invalid)
+    return True
+
+
+@actions.primitive("withhold.invalid.beams", instructions=200)
+def withhold_invalid_beams(ctx) -> bool:
+    """Act: believe `data` with each invalid beam's `max_range` 0 (it saw no water); nothing to do
+    when they already are (the same ping at the next tick)."""
+    data = believed_data(ctx)
+    if data is None:
+        return False
+    invalid = [i for i in range(len(data.ranges)) if not data.beam_valid(i) and data.max_range[i] != 0.0]
+    if invalid:
+        max_range = tuple(0.0 if i in invalid else float(r) for i, r in enumerate(data.max_range))
+        ctx.believe("data", dataclasses.replace(data, max_range=max_range))
     return True
 
 

@@ -75,7 +75,7 @@ def register(subparsers) -> None:
     parser.add_argument("--set", action="append", default=[], dest="settings", metavar="KEY=VALUE",
                         help="set a scenario key (repeatable), e.g. guidance.z0_m=8 or terrain.seed=7")
     parser.add_argument("--fault", action="append", metavar="SPEC", help="inject a fault (repeatable): kill:AGENT@T, drop:A->B:P, delay:A->B:S, "
-                             "sonar:BEAM:dropout:P, sonar:BEAM:stuck@T (docs/faults.md)")
+                             "sonar:BEAM:dropout:P, sonar:BEAM:miss:P, sonar:BEAM:stuck@T (docs/faults.md)")
     parser.add_argument("--trace", metavar="OUT.jsonl", help="write the trace (JSON Lines)")
     parser.add_argument("--summary", metavar="OUT.json", help="write the summary (JSON)")
     parser.add_argument("--rerun", metavar="OUT.rrd", help="write a rerun recording (docs/recording.md)")
@@ -306,7 +306,7 @@ def _fault_line(fault: dict) -> str:
     """`kill:mapper@5 (acted at 5.0 s; processes_killed 6)`: a fault, when it acted and its counters."""
     acted = fault.get("activated_at")
     counters = [f"{k} {v}" for k, v in fault.items()
-                if k in ("lost", "delayed", "missed", "stuck_pings", "processes_killed")]
+                if k in ("lost", "delayed", "invalid", "missed", "stuck_pings", "processes_killed")]
     when = "never acted" if acted is None else f"acted at {_number(acted, '.1f')} s"
     return f"{fault['spec']} ({'; '.join([when, *counters])})"
 

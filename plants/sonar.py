@@ -17,6 +17,14 @@ ray on a rough facet keeps it. The measured range is the returning ray's distanc
 (σ = `range_noise_std`), clipped to [0, max_range]. No echo (nothing in range, or every hit lost) →
 the reading is `max_range`, `echo` is False and the incidence is NaN.
 
+Validity. Besides the echo flag each beam reports whether its reading is valid at all, as real
+sounders' data strings do: an NMEA 0183 DBT/DPT sentence leaves the depth field empty when it has no
+valid depth, an Echotrac's serial string carries an error character, an Imagenex 852's return a
+status byte. "No echo within range" is a valid reading (the receive chain heard its own transmit
+ringdown and the noise floor, and nothing above threshold); "no valid reading" is the transducer's
+own failure. The physics here never fails a transducer (`valid` is all True); an injected
+`sonar:BEAM:dropout:P` fault (aop.scenario.faults) marks the beam's readings invalid.
+
 Every ping draws exactly one uniform and one normal variate per beam from the Generator passed in,
 whatever the outcome, so a seeded run is reproducible and its random stream does not depend on what
 the beams saw.
@@ -87,7 +95,8 @@ class SonarReading:
     `ranges` measured slant ranges (m; `max_range` where there was no echo), `echo` True where an
     echo returned, `incidence` its angle of incidence (rad, NaN without echo), `true_ranges` the
     noise-free distance of the returning ray (inf without echo), `beam_angles` each beam axis's
-    world angle a + θ (rad, from the downward vertical toward forward), `names` the transducers.
+    world angle a + θ (rad, from the downward vertical toward forward), `names` the transducers;
+    `valid` whether each transducer gave a valid reading (module doc; always True from the physics).
     """
 
     ranges: np.ndarray
@@ -96,6 +105,11 @@ class SonarReading:
     true_ranges: np.ndarray
     beam_angles: np.ndarray
     names: tuple[str, ...]
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Per beam, whether the reading is valid: the modelled transducers never fail by themselves."""
+        return np.ones(np.shape(self.echo), dtype=bool)
 
     def by_name(self, name: str) -> float:
         """The measured range of the named transducer (single-vehicle reading)."""

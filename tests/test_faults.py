@@ -28,7 +28,7 @@ def events(result, kind):
 
 @pytest.mark.parametrize("spec, kind", [
     ("kill:mapper@60", "kill"), ("drop:mapper->pilot:0.5", "drop"), ("delay:sonar->pilot:0.25", "delay"),
-    ("sonar:60:dropout:0.3", "dropout"), ("sonar:b1:stuck@20", "stuck"), ("sonar:90.0:stuck@0", "stuck"),
+    ("sonar:60:dropout:0.3", "dropout"), ("sonar:60:miss:0.3", "miss"), ("sonar:b1:stuck@20", "stuck"), ("sonar:90.0:stuck@0", "stuck"),
 ])
 def test_good_specs_parse(spec, kind):
     assert parse_fault(spec).kind == kind
@@ -128,11 +128,27 @@ def _pings(result, beam):
             if e["msg"]["from"] == "plant" and e["msg"]["content"][0] == "ping"]
 
 
-def test_sonar_dropout_misses_echoes_of_that_beam_only():
+def test_sonar_dropout_flags_that_beams_readings_invalid_and_only_that_beams():
+    # the transducer's reading is lost: no echo and no valid reading (its built-in test), every ping
     result = run_scenario(short("tank-test4", 6.0), faults=["sonar:0:dropout:1"], keep_trace=True)
     data = [content for _, content in _pings(result, 0)]
-    assert data and all(not d["echo"][0] for d in data) and all(d["echo"][1] for d in data)
+    assert data and all(not d["echo"][0] and d["valid"] == [False, True, True] for d in data)
+    assert all(d["echo"][1] for d in data)
+    assert result.summary["faults"][0]["invalid"] == len(data)
+
+
+def test_sonar_miss_loses_echoes_of_that_beam_with_the_reading_still_valid():
+    # an echo simply missed reads as "no echo within range": nothing in the data says otherwise
+    result = run_scenario(short("tank-test4", 6.0), faults=["sonar:0:miss:1"], keep_trace=True)
+    data = [content for _, content in _pings(result, 0)]
+    assert data and all(not d["echo"][0] and "valid" not in d for d in data) and all(d["echo"][1] for d in data)
     assert result.summary["faults"][0]["missed"] == len(data)
+
+
+def test_a_fault_free_ping_carries_no_validity_field():
+    result = run_scenario(short("tank-test4", 2.0), keep_trace=True)
+    data = [content for _, content in _pings(result, 0)]
+    assert data and not [d for d in data if "valid" in d]
 
 
 def test_a_stuck_beam_repeats_its_last_range_from_its_time():
@@ -234,6 +250,10 @@ def classify_echoes(ctx):
 
 @actions.primitive("reject.echoes")
 def reject_echoes(ctx, kind):
+    return False
+
+@actions.primitive("withhold.invalid.beams")
+def withhold_invalid_beams(ctx):
     return False
 '''
 

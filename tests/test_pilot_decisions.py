@@ -76,7 +76,7 @@ def test_a_stuck_beam_makes_the_pilot_emerge():
 
 def test_no_bottom_within_range_makes_the_pilot_cruise_at_constant_depth():
     scenario = load("sim-steep-cooperative").with_overrides({"duration_s": 8.0})
-    faults = [f"sonar:{b}:dropout:1" for b in (0, 30, 60)]
+    faults = [f"sonar:{b}:miss:1" for b in (0, 30, 60)]
     result = run_scenario(scenario, keep_trace=True, faults=faults)
     maneuvers = _maneuvers(result)
     assert maneuvers and set(maneuvers) == {"cruise.at.constant.depth"}
@@ -95,7 +95,7 @@ def test_a_silent_downward_beam_under_a_bed_the_forward_beam_sees_makes_the_pilo
     from aop.plants.watchdog import WALL_STANDOFF_M
 
     scenario = load("tank-test1").with_overrides({"duration_s": 30.0})
-    result = run_scenario(scenario, keep_trace=True, faults=["sonar:0:dropout:1"])
+    result = run_scenario(scenario, keep_trace=True, faults=["sonar:0:miss:1"])
     events = [e for e in result.trace.events if e["kind"] == "pilot"]
     assert result.built.pilot.stale_log[0][1] == "beam 0 missing echoes"
     assert [e["maneuver"] for e in events[1:4]] == ["emerge"] * 3

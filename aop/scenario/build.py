@@ -212,6 +212,8 @@ class SonarData:
     `max_range`; and the navigation estimate at the ping (`x`, `z` m, `theta` rad, `q` rad/s,
     `z_rate` m/s) — the estimate, never the truth: the agents see what the vehicle's sensors see.
     `gated`: set by the sonar operator (agents/sonar.py, reject.echoes), never by the driver.
+    `valid`: per beam, whether the transducer gave a reading at all (its built-in test: a drop-out
+    shows as "no valid reading", not as "no echo within range"); empty when every beam is valid.
     """
 
     time: float
@@ -227,6 +229,13 @@ class SonarData:
     # per beam, the echo range the sonar operator's gate took out (NaN where it took none; empty
     # when it took none): kept so that a transducer stuck on a gated echo is still seen as stuck
     gated: tuple[float, ...] = ()
+    # per beam, the transducer's status besides its echo flag (plants/sonar.py): False where the
+    # reading was lost; empty (every beam valid) unless a fault made one invalid
+    valid: tuple[bool, ...] = ()
+
+    def beam_valid(self, i: int) -> bool:
+        """Whether beam `i` gave a valid reading (a range, or a valid "no echo within range")."""
+        return not self.valid or bool(self.valid[i])
 
     def to_trace(self) -> dict:
         """The ping as the trace shows it (computed once: a ping is traced several times)."""
@@ -235,12 +244,15 @@ class SonarData:
             cached = {"time": _r(self.time), "ranges": [_r(v) for v in self.ranges], "echo": list(self.echo),
                       "mount_deg": [_r(v) for v in self.mount_deg], "x": _r(self.x), "z": _r(self.z),
                       "theta": _r(self.theta), "q": _r(self.q), "z_rate": _r(self.z_rate)}
+            if self.valid:
+                cached["valid"] = list(self.valid)
             object.__setattr__(self, "_trace", cached)
         return cached
 
     @property
     def payload_bytes(self) -> int:
-        """Wire size: one REAL64 per number, one byte per echo flag (links.payload_bytes' rules)."""
+        """Wire size: one REAL64 per number, one status byte per beam (links.payload_bytes' rules):
+        echo, no echo within range, or no valid reading — the validity rides in the echo flag's byte."""
         beams = len(self.ranges)
         return 8 * 6 + beams * (8 + 1 + 8 + 8) + 4 * 4 + 8 * len(self.gated)
 
@@ -359,7 +371,7 @@ class World:
         self._rec = np.empty((capacity, 4))
         self._record()
         self.collided = False
-        self.ping_filter = None     # (time, ranges, echo, max ranges) -> (ranges, echo): beam faults
+        self.ping_filter = None     # (time, ranges, echo, valid, max ranges) -> (ranges, echo, valid): beam faults
         self.watchdog = None        # plants.watchdog.CommandWatchdog: the safe command when the pilot goes silent
         self._budget = 0.0          # path length that may be flown before the next collision check
         self._check_collision(0.0)
@@ -487,16 +499,19 @@ class World:
             mounts = mounts.copy()
             mounts[self.steered_index] = self.motor.angle_deg
         reading = self.sonar.ping(self.terrain, self.position, self.pitch, self._sonar_rng, mounts)
-        ranges, echo = reading.ranges, reading.echo
+        ranges, echo, valid = reading.ranges, reading.echo, reading.valid
         drop = self._sonar_rng.random(ranges.shape[0]) < self._dropout   # one draw per beam, always
         if self._dropout > 0 and drop.any():
             ranges = np.where(drop, self._max_ranges, ranges)
             echo = echo & ~drop
         if self.ping_filter is not None:       # injected beam faults (aop.scenario.faults)
-            ranges, echo = self.ping_filter(self.time, np.asarray(ranges), np.asarray(echo), self._max_ranges)
+            ranges, echo, valid = self.ping_filter(self.time, np.asarray(ranges), np.asarray(echo),
+                                                   np.asarray(valid), self._max_ranges)
         e = self.estimate()
+        status = () if np.all(valid) else tuple(bool(v) for v in valid)
         return SonarData(self.time, tuple(ranges.tolist()), tuple(bool(v) for v in echo),
-                         tuple(float(v) for v in mounts), self._max_ranges, e.x, e.z, e.theta, e.q, e.z_rate)
+                         tuple(float(v) for v in mounts), self._max_ranges, e.x, e.z, e.theta, e.q, e.z_rate,
+                         valid=status)
 
     def command(self, cmd: PlantCommand) -> None:
         """Hold the pilot's command: θref (vehicle) or transversal speed (carriage) from the next

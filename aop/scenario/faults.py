@@ -7,7 +7,10 @@ The spec grammar (one fault per spec; times and delays in simulated seconds, pro
                              every message sent to an agent on it from then on is lost
     drop:A->B:P              each message from A to B is lost with probability P
     delay:A->B:S             each message from A to B goes on the wire S seconds after it was sent
-    sonar:BEAM:dropout:P     the echo of beam BEAM is missed with probability P at each ping
+    sonar:BEAM:dropout:P     at each ping beam BEAM's reading is lost with probability P: flagged
+                             invalid (the transducer's built-in test), no range, no echo
+    sonar:BEAM:miss:P        at each ping an echo of beam BEAM is missed with probability P, the
+                             reading still valid ("no echo within range", as in open water)
     sonar:BEAM:stuck@T       from time T beam BEAM reports the range (and echo) of its last ping before T
 
 A and B are agents of the scenario or `plant` (the echo-sounder driver's port); BEAM is a beam's
@@ -19,7 +22,7 @@ checks the names against the scenario. Both raise `FaultSpecError` naming the sp
 (`MessageBus.tap`), kills are timed world processes calling `Kernel.kill_processor` and
 `MessageBus.lose_messages_to`, sonar faults filter the World's pings. Every random draw comes from
 the scenario seed's "faults" stream, one child Generator per fault in spec order. Each activation,
-lost message and missed or stuck echo is traced as kind "fault"; `summary()` gives the summary's
+lost message, invalid reading and missed or stuck echo is traced as kind "fault"; `summary()` gives the summary's
 `faults` list.
 """
 
@@ -42,9 +45,12 @@ _PATTERNS = {
     "drop": re.compile(rf"drop:(?P<sender>{_NAME})->(?P<receiver>{_NAME}):(?P<p>{_NUMBER})"),
     "delay": re.compile(rf"delay:(?P<sender>{_NAME})->(?P<receiver>{_NAME}):(?P<delay>{_NUMBER})"),
     "dropout": re.compile(rf"sonar:(?P<beam>{_NUMBER}|b\d+):dropout:(?P<p>{_NUMBER})"),
+    "miss": re.compile(rf"sonar:(?P<beam>{_NUMBER}|b\d+):miss:(?P<p>{_NUMBER})"),
     "stuck": re.compile(rf"sonar:(?P<beam>{_NUMBER}|b\d+):stuck@(?P<time>{_NUMBER})"),
 }
-_GRAMMAR = ("kill:AGENT@T, drop:A->B:P, delay:A->B:S, sonar:BEAM:dropout:P or sonar:BEAM:stuck@T")
+_SONAR_FORMS = "sonar:BEAM:dropout:P, sonar:BEAM:miss:P or sonar:BEAM:stuck@T"
+_GRAMMAR = f"kill:AGENT@T, drop:A->B:P, delay:A->B:S, {_SONAR_FORMS}"
+BEAM_KINDS = ("dropout", "miss", "stuck")
 
 
 class FaultSpecError(ValueError):
@@ -71,9 +77,9 @@ class FaultSpecError(ValueError):
 
 @dataclass(frozen=True)
 class Fault:
-    """One parsed fault. `kind` is kill, drop, delay, dropout or stuck; the fields it uses are set:
-    `agent` (kill), `sender`/`receiver` (drop, delay), `beam` (dropout, stuck: as written),
-    `probability` (drop, dropout), `delay_s` (delay), `time_s` (kill, stuck: when it starts)."""
+    """One parsed fault. `kind` is kill, drop, delay, dropout, miss or stuck; the fields it uses are
+    set: `agent` (kill), `sender`/`receiver` (drop, delay), `beam` (dropout, miss, stuck: as written),
+    `probability` (drop, dropout, miss), `delay_s` (delay), `time_s` (kill, stuck: when it starts)."""
 
     spec: str
     kind: str
@@ -107,13 +113,13 @@ def parse_fault(text: object) -> Fault:
     kind = spec.split(":", 1)[0]
     if kind not in KINDS:
         raise FaultSpecError(spec, f"unknown fault kind {kind!r}; kinds: {', '.join(KINDS)} ({_GRAMMAR})")
-    candidates = ("dropout", "stuck") if kind == "sonar" else (kind,)
+    candidates = BEAM_KINDS if kind == "sonar" else (kind,)
     for name in candidates:
         match = _PATTERNS[name].fullmatch(spec)
         if match:
             return _fault_of(spec, name, match.groupdict())
     forms = {"kill": "kill:AGENT@T", "drop": "drop:A->B:P", "delay": "delay:A->B:S",
-             "sonar": "sonar:BEAM:dropout:P or sonar:BEAM:stuck@T"}
+             "sonar": _SONAR_FORMS}
     raise FaultSpecError(spec, f"malformed {kind} fault; expected {forms[kind]}")
 
 
@@ -165,7 +171,7 @@ def check_fault(fault: Fault, agents: Sequence[str], beams_deg: Sequence[float])
         for end in (fault.sender, fault.receiver):
             if end not in ends:
                 raise FaultSpecError(fault.spec, f"unknown agent {end!r}; agents: {', '.join(ends)}")
-    if fault.kind in ("dropout", "stuck") and beam_index(str(fault.beam), beams_deg) is None:
+    if fault.kind in BEAM_KINDS and beam_index(str(fault.beam), beams_deg) is None:
         names = ", ".join(f"{a:g} (b{i})" for i, a in enumerate(beams_deg))
         raise FaultSpecError(fault.spec, f"unknown beam {fault.beam!r}; beams: {names}")
 
@@ -259,7 +265,7 @@ class FaultInjector:
                 kernel.spawn(self._kill_at(active), f"fault.{active.fault.spec}", daemon=True, channels=())
             elif kind == "stuck":
                 kernel.spawn(self._stuck_at(active), f"fault.{active.fault.spec}", daemon=True, channels=())
-        beam_faults = [a for a in self.active if a.fault.kind in ("dropout", "stuck")]
+        beam_faults = [a for a in self.active if a.fault.kind in BEAM_KINDS]
         if beam_faults:
             self.built.world.ping_filter = self._beam_filter(beam_faults)
 
@@ -318,29 +324,39 @@ class FaultInjector:
         self._activate(active)
 
     def _beam_filter(self, faults: list[_Active]):
-        """The World's ping filter: (time, ranges, echo) → (ranges, echo) with the beam faults."""
+        """The World's ping filter: (time, ranges, echo, valid) → (ranges, echo, valid) with the beam
+        faults, in spec order. A dropout loses the reading whatever the beam saw (range = maximum
+        range, no echo, invalid); a miss loses an echo the beam had (range = maximum range, no echo,
+        still valid); a stuck beam repeats its whole reading of the last ping before its time."""
         beams = self.built.scenario.sonar.beams_deg
         indexed = [(a, beam_index(str(a.fault.beam), beams)) for a in faults]
-        held: dict[int, tuple[float, bool]] = {}
+        held: dict[int, tuple[float, bool, bool]] = {}
         for active in faults:
-            if active.fault.kind == "dropout":
+            if active.fault.kind in ("dropout", "miss"):
                 self._activate_now(active)
 
-        def apply(time: float, ranges: np.ndarray, echo: np.ndarray, max_ranges: Sequence[float]):
-            ranges, echo = ranges.copy(), echo.copy()
+        def apply(time: float, ranges: np.ndarray, echo: np.ndarray, valid: np.ndarray,
+                  max_ranges: Sequence[float]):
+            ranges, echo, valid = ranges.copy(), echo.copy(), valid.copy()
             for active, i in indexed:
-                if active.fault.kind == "dropout":
+                kind = active.fault.kind
+                if kind == "dropout":
+                    if active.rng.random() < active.fault.probability:
+                        ranges[i], echo[i], valid[i] = max_ranges[i], False, False
+                        active.count("invalid")
+                        self._emit(active, "invalid", beam=i)
+                elif kind == "miss":
                     if active.rng.random() < active.fault.probability and echo[i]:
                         ranges[i], echo[i] = max_ranges[i], False
                         active.count("missed")
                         self._emit(active, "missed", beam=i)
                 elif active.activated_at is not None and time >= active.fault.time_s:
                     if i in held:
-                        ranges[i], echo[i] = held[i]
+                        ranges[i], echo[i], valid[i] = held[i]
                         active.count("stuck_pings")
                 else:
-                    held[i] = (float(ranges[i]), bool(echo[i]))
-            return ranges, echo
+                    held[i] = (float(ranges[i]), bool(echo[i]), bool(valid[i]))
+            return ranges, echo, valid
 
         return apply
 
@@ -348,7 +364,7 @@ class FaultInjector:
 
     def summary(self) -> list[dict[str, Any]]:
         """The summary's `faults`: per fault its spec, kind, parameters, `activated_at` (s, None
-        if it never acted in the run) and its counters (lost, delayed, missed, stuck_pings,
+        if it never acted in the run) and its counters (lost, delayed, invalid, missed, stuck_pings,
         processes_killed)."""
         return [{**a.fault.describe(), "activated_at": a.activated_at, **dict(sorted(a.counts.items()))}
                 for a in self.active]
