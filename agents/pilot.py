@@ -10,7 +10,7 @@ the mapper, the degraded mode without it, emerging and cruising. These functions
   whether the downward or an intermediate beam echoes and how far the downward beam reaches, how
   long a beam has repeated the very same echo, how long a beam has given no valid reading
   (`beam.invalid.s`; meanwhile the laws see its last valid reading, never a lost one taken for open
-  water), how often the downward beam missed its echo within the stale limit, when the newest ping
+  water), how long the downward beam has heard no echo (`down.silent.s`), when the newest ping
   came and where the vehicle was (`ping`, `sample(t, x, z)`); `read.answer` turns
   the mapper's answer into `mapper.free`, `mapper.point` and the LOS to it;
 - *act*: each maneuver computes its command with the guidance laws (agents/guidance.py, through
@@ -102,7 +102,7 @@ class PilotEnvironment:
     # given none (absent while it is valid)
     last_valid: dict[int, tuple[float, bool, float]] = field(default_factory=dict)
     invalid_since: dict[int, float] = field(default_factory=dict)
-    down_misses: list[float] = field(default_factory=list)  # ping times of the last stale_s
+    down_silent_since: float | None = None   # ping time of the downward beam's first miss since its last echo
     # sonar health: the limit, the log of pilot.aop's B(sonar, ...) changes, the emerge's reckoning
     stale_s: float = DEFAULT_STALE_S
     sonar_stale: bool = False
@@ -202,7 +202,8 @@ def perceive(ctx) -> bool:
     _set(ctx, "down.reach", float(reach[laws.layout.down]))
     _set(ctx, "beam.frozen.s", float(_frozen(env, data)[1]))
     _set(ctx, "beam.invalid.s", float(_invalid_for(env, data)[1]))
-    _set(ctx, "down.misses", float(len(env.down_misses)))
+    silent = 0.0 if env.down_silent_since is None else data.time - env.down_silent_since
+    _set(ctx, "down.silent.s", float(silent))
     return True
 
 
@@ -247,13 +248,14 @@ def _frozen(env: PilotEnvironment, data: Any) -> tuple[int | None, float]:
 
 def _track_beams(env: PilotEnvironment, data: Any) -> None:
     """For each beam the laws use, since when (ping time) it has read the very same echo (a beam
-    without echo is not frozen: it sees nothing), and the ping times of the downward beam's missed
-    echoes within stale_s (a lost reading is neither: it says nothing of the bed)."""
+    without echo is not frozen: it sees nothing), and since when the downward beam has heard no echo
+    (a lost reading is neither: it says nothing of the bed)."""
     layout = env.laws.layout
-    if not data.echo[layout.down] and data.beam_valid(layout.down):
-        env.down_misses.append(float(data.time))
-    while env.down_misses and data.time - env.down_misses[0] > env.stale_s:
-        env.down_misses.pop(0)
+    if data.beam_valid(layout.down):
+        if data.echo[layout.down]:
+            env.down_silent_since = None
+        elif env.down_silent_since is None:
+            env.down_silent_since = float(data.time)
     gated = getattr(data, "gated", ())
     for i in layout.fan_indices:
         if not data.beam_valid(i):

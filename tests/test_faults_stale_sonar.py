@@ -48,7 +48,7 @@ def test_a_dead_sonar_operator_makes_the_pilot_emerge_and_its_held_command_keeps
 @pytest.mark.parametrize("spec, reason, by", [
     ("sonar:0:stuck@2", "beam 0 stuck", 2.0 + DEFAULT_STALE_S + 0.9),
     ("sonar:0:dropout:1", "beam 0 invalid", DEFAULT_STALE_S + 0.9),
-    ("sonar:0:miss:1", "beam 0 missing echoes", 0.9)])
+    ("sonar:0:miss:1", "beam 0 missing echoes", DEFAULT_STALE_S + 0.9)])
 def test_a_frozen_or_silent_downward_beam_makes_the_vehicle_emerge(spec, reason, by):
     result = run("sim-steep-cooperative", 14.0, [spec])
     pilot = result.built.pilot
@@ -66,8 +66,8 @@ def test_stale_s_is_read_from_the_scenario():
 
 
 def test_the_pilot_resumes_when_the_data_come_back():
-    # the downward beam misses one echo in ten: two within stale_s come and go
-    result = run("sim-steep-cooperative", 60.0, ["sonar:0:miss:0.1"])
+    # nine pings in ten lost on their way: gaps longer than stale_s come and go
+    result = run("sim-steep-cooperative", 60.0, ["drop:plant->sonar:0.9"])
     values = [v for _, v in sonar_beliefs(result)]
     assert "stale" in values and values.count("fresh") >= 2          # the initial belief and a recovery
     assert {"emerge", "follow.terrain"} <= maneuvers_after(result, 0.0)

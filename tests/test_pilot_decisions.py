@@ -85,24 +85,28 @@ def test_no_bottom_within_range_makes_the_pilot_cruise_at_constant_depth():
 
 
 def test_a_silent_downward_beam_under_a_bed_the_forward_beam_sees_makes_the_pilot_emerge():
-    """The tank's configurations 1 and 3 have no intermediate beam: with the downward echo lost from
-    the start, only the forward beam's echo below the carriage (nearer than the downward beam
-    reaches) says the bed is within range, so the silence is the beam's: emerge, not cruise (which
-    flew the carriage into the hill). Without that evidence (the cruise test above) it cruises: so
-    it does once it has emerged to the far side's standoff, where the forward beam passes over the
-    hills and no beam sees the bed."""
-    from aop.agents.pilot import EMERGE_EASE_M
-    from aop.plants.watchdog import WALL_STANDOFF_M
+    """The tank's configurations 1 and 3 have no intermediate beam: with the downward echo missed
+    from the start (the reading still valid), only the forward beam's echo below the carriage
+    (nearer than the downward beam reaches) says the bed is within range, so a silence longer than
+    stale_s is the beam's: emerge, not cruise (which flew the carriage into the hill). Without that
+    evidence (the cruise test above) it cruises: so it does between the hills, and again once it has
+    backed away from them, where the forward beam passes over the hills and no beam sees the bed."""
+    from aop.agents.pilot import DEFAULT_STALE_S
 
     scenario = load("tank-test1").with_overrides({"duration_s": 30.0})
     result = run_scenario(scenario, keep_trace=True, faults=["sonar:0:miss:1"])
     events = [e for e in result.trace.events if e["kind"] == "pilot"]
-    assert result.built.pilot.stale_log[0][1] == "beam 0 missing echoes"
-    assert [e["maneuver"] for e in events[1:4]] == ["emerge"] * 3
+    t_stale, why = result.built.pilot.stale_log[0]
+    assert why == "beam 0 missing echoes" and t_stale > DEFAULT_STALE_S      # silent that long
+    # it emerges as soon as the forward beam puts the bed within range again, not cruising on
+    in_range = [e["t"] for e in result.trace.events if e["kind"] == "belief" and e.get("agent") == "pilot"
+                and e.get("fact") == "bottom.in.range" and e["value"] is True and e["t"] > DEFAULT_STALE_S]
+    assert in_range and t_stale - in_range[0] < 0.9
+    assert {e["maneuver"] for e in events if t_stale < e["t"] < t_stale + 2.0} == {"emerge"}
     depth = {round(e["t"], 1): e["z"] for e in result.trace.events if e["kind"] == "sample"}
-    cruising = [e["t"] for e in events if e["maneuver"] == "cruise.at.constant.depth"]
-    assert cruising and all(depth[round(t, 1)] < WALL_STANDOFF_M + EMERGE_EASE_M for t in cruising
-                            if round(t, 1) in depth)
+    cruising = [e["t"] for e in events if e["maneuver"] == "cruise.at.constant.depth" and e["t"] > t_stale]
+    start = depth[round(t_stale, 1)]     # it backed away from the hills before it cruised again
+    assert cruising and all(depth[round(t, 1)] < start - 2.0 for t in cruising if round(t, 1) in depth)
     assert not result.summary["collided"]
 
 
