@@ -30,7 +30,9 @@ DOC = ROOT / "docs" / "faults.md"
 BEGIN = "<!-- fault-table: begin (scripts/make_fault_table.py writes this part) -->"
 END = "<!-- fault-table: end -->"
 
-# (column label, fault specs): issue 18's findings 8 and 9, and the fault-free run for reference.
+# (column label, fault specs): issue 18's findings 8 and 9, and the fault-free run for reference. A
+# dropout loses the beam's readings flagged invalid (the transducer's built-in test); a miss loses
+# its echoes with the readings still valid, which reads like open water (docs/faults.md).
 FAULTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("none", ()),
     ("late first ping", ("delay:plant->sonar:0.01",)),
@@ -40,8 +42,10 @@ FAULTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("sonar→pilot lost", ("drop:sonar->pilot:1",)),
     ("beam 0 stuck", ("sonar:0:stuck@30",)),
     ("beam 0 dropout", ("sonar:0:dropout:1",)),
+    ("beam 0 miss", ("sonar:0:miss:1",)),
     ("beam 90 stuck", ("sonar:90:stuck@30",)),
     ("beam 90 dropout", ("sonar:90:dropout:1",)),
+    ("beam 90 miss", ("sonar:90:miss:1",)),
     ("combined", ("kill:mapper@10", "delay:sonar->pilot:1", "sonar:0:dropout:0.5")),
 )
 

@@ -41,8 +41,9 @@ def committed_cells(which: int = 0) -> dict[tuple[str, str], str]:
 # The faults of issue 18 the vehicle must survive (findings 8 and 9); "pings lost" (half of all
 # pings, the whole run) is measured too but tests the guidance laws, not the safety layer.
 MUST_SURVIVE = ("late first ping", "pilot killed", "sonar op. killed", "sonar→pilot lost", "beam 0 stuck",
-                "beam 0 dropout", "beam 90 stuck", "combined")
-# "beam 90 dropout" is not survived (docs/faults.md, Limitations): held below
+                "beam 0 dropout", "beam 0 miss", "beam 90 stuck", "beam 90 dropout", "combined")
+# "beam 90 miss" (an echo missed, the reading still valid) is not survived everywhere
+# (docs/faults.md, Limitations): held below
 
 
 def test_the_committed_tables_have_every_scenario_and_fault():
@@ -61,9 +62,21 @@ def test_every_fault_of_the_issue_is_survived_and_was_not_without_the_safety_lay
         assert "collided" in unguarded[(scenario, "pilot killed")]
 
 
-def test_the_documented_limit_holds_a_forward_beam_dropout_is_not_survived():
-    # docs/faults.md says so; when it is fixed, the limitation paragraph must go
-    column = [value for (_, label), value in committed_cells().items() if label == "beam 90 dropout"]
+def test_a_forward_beam_dropout_is_survived_everywhere_by_emerging():
+    # the readings flagged invalid are lost data, not open water: pilot.aop emerges after stale.limit
+    # (it collided on six of the thirteen scenarios while a drop-out read as "no echo")
+    cells = committed_cells()
+    column = {scenario: value for (scenario, label), value in cells.items() if label == "beam 90 dropout"}
+    assert column and not [s for s, value in column.items() if "collided" in value]
+    assert all(value.endswith("E") for value in column.values())
+    corpus = [v for (_, _, label), v in committed_corpus_cells().items() if label == "beam 90 dropout"]
+    assert corpus and not [v for v in corpus if "collided" in v]
+
+
+def test_the_documented_limit_holds_a_missed_forward_echo_is_not_survived():
+    # docs/faults.md says so (a missed echo with the reading valid reads like open water); when it
+    # is fixed, the limitation paragraph must go
+    column = [value for (_, label), value in committed_cells().items() if label == "beam 90 miss"]
     assert any("collided" in value for value in column)
 
 
@@ -81,7 +94,9 @@ def test_a_downward_beam_dropout_is_survived_everywhere():
                                                       ("tank-test4", "pilot killed", False),
                                                       # the steered beam stuck on an echo the sonar
                                                       # operator gates out (the far side) is still stuck
-                                                      ("tank-test7", "beam 90 stuck", True)])
+                                                      ("tank-test7", "beam 90 stuck", True),
+                                                      # the forward beam's readings lost: emerge
+                                                      ("tank-test1", "beam 90 dropout", True)])
 def test_a_few_cells_match_a_fresh_run(scenario, label, guarded):
     column = [name for name, _ in table.FAULTS].index(label)
     fresh = table.measure(scenario, table.FAULTS[column][1], guarded).render()
