@@ -272,3 +272,29 @@ def test_a_runaway_action_is_stopped_by_its_budget_and_named_exit_4(monkeypatch,
     assert "agent 'sonar': action 'read.echo.sounders'" in err and "budget of 0.5 s" in err
     first = err.splitlines()[0]
     assert first.startswith("error: runaway agent at t=0.5")
+
+
+# ---------------------------------------------------------------- validity: what the agents see
+
+def test_the_sonar_operator_passes_an_invalid_beam_on_flagged_and_as_having_seen_no_water():
+    # sonar.aop: a lost reading is no evidence of water (the mapper clears nothing for it); the
+    # flag goes on to the pilot; a valid beam's reach is kept
+    result = run_scenario(short("tank-test4", 2.0), faults=["sonar:90:dropout:1"])
+    forward = load("tank-test4").sonar.beams_deg.index(90.0)
+    for name in ("mapper", "pilot"):
+        data = result.built.system.agents[name].interp.mind.beliefs.value("data")
+        assert not data.beam_valid(forward) and data.max_range[forward] == 0.0, name
+        assert all(data.beam_valid(i) and data.max_range[i] > 0 for i in range(len(data.ranges)) if i != forward)
+    operator = result.built.system.agents["sonar"].interp.mind.beliefs
+    assert operator.value("beams.invalid") == 1.0
+
+
+def test_the_validity_rides_in_the_status_byte_a_ping_is_as_long_as_before():
+    from aop.scenario.build import SonarData
+
+    ping = SonarData(0.0, (1.0, 2.0), (True, False), (0.0, 90.0), (50.0, 50.0), 0.0, 5.0, 0.0, 0.0, 0.0)
+    flagged = SonarData(0.0, (1.0, 50.0), (True, False), (0.0, 90.0), (50.0, 50.0), 0.0, 5.0, 0.0, 0.0, 0.0,
+                        valid=(True, False))
+    assert ping.payload_bytes == flagged.payload_bytes
+    assert ping.beam_valid(1) and not flagged.beam_valid(1) and flagged.beam_valid(0)
+    assert "valid" not in ping.to_trace() and flagged.to_trace()["valid"] == [True, False]

@@ -159,3 +159,14 @@ def test_the_stale_check_ignores_only_the_cost_note():
     text = "| a |\n\nThe last regeneration: 3 runs"
     assert table.tables_of(text) == "| a |"
     assert table.tables_of("| a |\n| b |") == "| a |\n| b |"
+
+
+def test_a_silent_downward_beam_before_a_wall_is_survived_on_the_corpus():
+    # tank_walls-1: the forward echo of a plate at the carriage's own depth is not below it; a near
+    # forward obstacle now puts the bed within range, so the silent downward beam is lost data
+    # (it collided at 30.9 s, cruising at constant depth into the first plate)
+    scenario, profile, label = "tank-test4", "tank/tank_walls-1", "beam 0 miss"
+    column = [name for name, _ in table.FAULTS].index(label)
+    fresh = table.measure(scenario, table.FAULTS[column][1], True, profile)
+    assert not fresh.collided and fresh.emerged
+    assert fresh.render() == committed_corpus_cells()[(scenario, profile, label)]
