@@ -28,7 +28,7 @@ def events(result, kind):
 
 @pytest.mark.parametrize("spec, kind", [
     ("kill:mapper@60", "kill"), ("drop:mapper->pilot:0.5", "drop"), ("delay:sonar->pilot:0.25", "delay"),
-    ("sonar:60:dropout:0.3", "dropout"), ("sonar:b1:stuck@20", "stuck"), ("sonar:90.0:stuck@0", "stuck"),
+    ("sonar:60:dropout:0.3", "dropout"), ("sonar:60:miss:0.3", "miss"), ("sonar:b1:stuck@20", "stuck"), ("sonar:90.0:stuck@0", "stuck"),
 ])
 def test_good_specs_parse(spec, kind):
     assert parse_fault(spec).kind == kind
@@ -128,11 +128,27 @@ def _pings(result, beam):
             if e["msg"]["from"] == "plant" and e["msg"]["content"][0] == "ping"]
 
 
-def test_sonar_dropout_misses_echoes_of_that_beam_only():
+def test_sonar_dropout_flags_that_beams_readings_invalid_and_only_that_beams():
+    # the transducer's reading is lost: no echo and no valid reading (its built-in test), every ping
     result = run_scenario(short("tank-test4", 6.0), faults=["sonar:0:dropout:1"], keep_trace=True)
     data = [content for _, content in _pings(result, 0)]
-    assert data and all(not d["echo"][0] for d in data) and all(d["echo"][1] for d in data)
+    assert data and all(not d["echo"][0] and d["valid"] == [False, True, True] for d in data)
+    assert all(d["echo"][1] for d in data)
+    assert result.summary["faults"][0]["invalid"] == len(data)
+
+
+def test_sonar_miss_loses_echoes_of_that_beam_with_the_reading_still_valid():
+    # an echo simply missed reads as "no echo within range": nothing in the data says otherwise
+    result = run_scenario(short("tank-test4", 6.0), faults=["sonar:0:miss:1"], keep_trace=True)
+    data = [content for _, content in _pings(result, 0)]
+    assert data and all(not d["echo"][0] and "valid" not in d for d in data) and all(d["echo"][1] for d in data)
     assert result.summary["faults"][0]["missed"] == len(data)
+
+
+def test_a_fault_free_ping_carries_no_validity_field():
+    result = run_scenario(short("tank-test4", 2.0), keep_trace=True)
+    data = [content for _, content in _pings(result, 0)]
+    assert data and not [d for d in data if "valid" in d]
 
 
 def test_a_stuck_beam_repeats_its_last_range_from_its_time():
@@ -235,6 +251,10 @@ def classify_echoes(ctx):
 @actions.primitive("reject.echoes")
 def reject_echoes(ctx, kind):
     return False
+
+@actions.primitive("withhold.invalid.beams")
+def withhold_invalid_beams(ctx):
+    return False
 '''
 
 
@@ -252,3 +272,29 @@ def test_a_runaway_action_is_stopped_by_its_budget_and_named_exit_4(monkeypatch,
     assert "agent 'sonar': action 'read.echo.sounders'" in err and "budget of 0.5 s" in err
     first = err.splitlines()[0]
     assert first.startswith("error: runaway agent at t=0.5")
+
+
+# ---------------------------------------------------------------- validity: what the agents see
+
+def test_the_sonar_operator_passes_an_invalid_beam_on_flagged_and_as_having_seen_no_water():
+    # sonar.aop: a lost reading is no evidence of water (the mapper clears nothing for it); the
+    # flag goes on to the pilot; a valid beam's reach is kept
+    result = run_scenario(short("tank-test4", 2.0), faults=["sonar:90:dropout:1"])
+    forward = load("tank-test4").sonar.beams_deg.index(90.0)
+    for name in ("mapper", "pilot"):
+        data = result.built.system.agents[name].interp.mind.beliefs.value("data")
+        assert not data.beam_valid(forward) and data.max_range[forward] == 0.0, name
+        assert all(data.beam_valid(i) and data.max_range[i] > 0 for i in range(len(data.ranges)) if i != forward)
+    operator = result.built.system.agents["sonar"].interp.mind.beliefs
+    assert operator.value("beams.invalid") == 1.0
+
+
+def test_the_validity_rides_in_the_status_byte_a_ping_is_as_long_as_before():
+    from aop.scenario.build import SonarData
+
+    ping = SonarData(0.0, (1.0, 2.0), (True, False), (0.0, 90.0), (50.0, 50.0), 0.0, 5.0, 0.0, 0.0, 0.0)
+    flagged = SonarData(0.0, (1.0, 50.0), (True, False), (0.0, 90.0), (50.0, 50.0), 0.0, 5.0, 0.0, 0.0, 0.0,
+                        valid=(True, False))
+    assert ping.payload_bytes == flagged.payload_bytes
+    assert ping.beam_valid(1) and not flagged.beam_valid(1) and flagged.beam_valid(0)
+    assert "valid" not in ping.to_trace() and flagged.to_trace()["valid"] == [True, False]
