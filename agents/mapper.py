@@ -109,33 +109,34 @@ def _believe_answer(ctx, result: WindowSearchResult) -> None:
     ctx.believe("window.space", "free" if result.free_over else ("occupied" if result.found else "unknown"))
 
 
+def _search(ctx, x, z, height, z_direction: int, columns: int | None = None):
+    """The window search from (x, z) extending up (`z_direction` −1) or down (+1), `columns` cells
+    wide (default the whole window), its cost charged and its result believed (search.window and
+    search.under)."""
+    env = ctx.env
+    if not all(math.isfinite(v) for v in (x, z, height)):
+        return False
+    result = env.grid.window_search((float(x), float(z)), size=env.window_cells, z_direction=z_direction,
+                                    clearance_cells=_cells(env, height), columns=columns)
+    yield ctx.compute(instructions=4 * env.window_cells * (columns or env.window_cells))
+    _believe_answer(ctx, result)
+    return True
+
+
 @actions.primitive("search.window", instructions=0)
 def search_window(ctx, x, z, height):
     """The Fig. 6 search from (x, z), the free space over the obstacle checked up to `height` m
     (whole cells; 0: up to the window's top row): believe highest.obstacle, window.obstacle,
     window.space."""
-    env = ctx.env
-    if not all(math.isfinite(v) for v in (x, z, height)):
-        return False
-    result = env.grid.window_search((float(x), float(z)), size=env.window_cells,
-                                    clearance_cells=_cells(env, height))
-    yield ctx.compute(instructions=4 * env.window_cells ** 2)
-    _believe_answer(ctx, result)
-    return True
+    return (yield from _search(ctx, x, z, height, z_direction=-1))
 
 
 @actions.primitive("search.under", instructions=0)
 def search_under(ctx, x, z, height):
-    """The same search in the window that extends *down* from (x, z) (forward and deeper): the
-    obstacle under a point the map no longer holds occupied, and its top."""
-    env = ctx.env
-    if not all(math.isfinite(v) for v in (x, z, height)):
-        return False
-    result = env.grid.window_search((float(x), float(z)), size=env.window_cells, z_direction=1,
-                                    clearance_cells=_cells(env, height))
-    yield ctx.compute(instructions=4 * env.window_cells ** 2)
-    _believe_answer(ctx, result)
-    return True
+    """The same search in the point's own column, down from (x, z): the obstacle under a point the
+    map no longer holds occupied, and its top. Not forward: a point moved ahead would stay ahead
+    of the vehicle, never passed (input 4)."""
+    return (yield from _search(ctx, x, z, height, z_direction=1, columns=1))
 
 
 @actions.primitive("check.space.at", instructions=0)

@@ -43,7 +43,8 @@ UNKNOWN = 0
 FREE = 1
 OCCUPIED = 2
 STATE_NAMES = {UNKNOWN: "unknown", FREE: "free", OCCUPIED: "occupied"}
-MODES = ("ideal", "logodds", "evidence")  # the sensor models (module docstring)
+MODES = ("ideal", "consistent", "logodds", "evidence")  # the sensor models (module docstring)
+_DISCRETE = ("ideal", "consistent")  # the modes that store cell states, not log-odds
 
 # Sector templates: the sensor's sub-cell position is snapped to a lattice of cell / _SUBCELL and the
 # beam angle to one of 1 / _ANGLE_LATTICE rad, so a template is keyed by integers. The snap moves the
@@ -146,7 +147,7 @@ class OccupancyGrid:
     """An n × n occupancy grid with a scrolling origin (see the module docstring for the layout)."""
 
     def __init__(self, n: int = 500, cell: float = 0.1, origin: tuple[float, float] = (0.0, 0.0),
-                 mode: Literal["ideal", "logodds", "evidence"] = "ideal",
+                 mode: Literal["ideal", "consistent", "logodds", "evidence"] = "ideal",
                  log_odds: LogOddsModel | EvidenceModel | None = None) -> None:
         if n < 1 or not cell > 0:
             raise ValueError("the grid needs n >= 1 cells a side and a positive cell size")
@@ -159,7 +160,8 @@ class OccupancyGrid:
             log_odds = EvidenceModel() if mode == "evidence" else LogOddsModel()
         self.log_odds = log_odds
         self._x0, self._z0 = float(origin[0]), float(origin[1])
-        if mode == "ideal":
+        self._discrete = mode in _DISCRETE
+        if self._discrete:
             self._data = np.zeros((self.n, self.n), dtype=np.int8)
         else:
             self._data = np.zeros((self.n, self.n), dtype=np.float32)
@@ -207,7 +209,7 @@ class OccupancyGrid:
 
         In ideal mode a read-only view of the grid; in log-odds mode the thresholded values.
         """
-        if self.mode == "ideal":
+        if self._discrete:
             view = self._data.view()
             view.flags.writeable = False
             return view
@@ -215,7 +217,7 @@ class OccupancyGrid:
 
     def log_odds_values(self) -> np.ndarray:
         """A copy of the log-odds array (log-odds mode only)."""
-        if self.mode == "ideal":
+        if self._discrete:
             raise ValueError("log_odds_values() needs mode='logodds' or 'evidence'")
         return self._data.copy()
 
@@ -224,7 +226,7 @@ class OccupancyGrid:
         row, col = self.cell_of(x, z)
         on = (row >= 0) & (row < self.n) & (col >= 0) & (col < self.n)
         values = self._data[np.where(on, row, 0), np.where(on, col, 0)]
-        states = values if self.mode == "ideal" else self._threshold(values)
+        states = values if self._discrete else self._threshold(values)
         return np.where(on, states, UNKNOWN).astype(np.int8)
 
     def counts(self) -> dict[str, int]:
@@ -238,7 +240,7 @@ class OccupancyGrid:
         Ideal mode: FREE 0, UNKNOWN 0.5, OCCUPIED 1; log-odds mode: 1 / (1 + exp(−L)). Row 0 is the
         shallowest row, so `imshow` shows the surface at the top and x to the right.
         """
-        if self.mode == "ideal":
+        if self._discrete:
             return np.array([0.5, 0.0, 1.0])[self._data]
         return 1.0 / (1.0 + np.exp(-self._data.astype(float)))
 
@@ -252,7 +254,7 @@ class OccupancyGrid:
             raise ValueError(f"state must be UNKNOWN, FREE or OCCUPIED, got {state!r}")
         row, col = self.cell_of(x, z)
         on = (row >= 0) & (row < self.n) & (col >= 0) & (col < self.n)
-        if self.mode == "ideal":
+        if self._discrete:
             value = state
         else:
             value = {UNKNOWN: 0.0, FREE: self.log_odds.minimum, OCCUPIED: self.log_odds.maximum}[state]
@@ -310,6 +312,9 @@ class OccupancyGrid:
         if self.mode == "evidence":
             self._apply_evidence(marks, geometry)
             return
+        if self.mode == "consistent":
+            self._apply_consistent(marks)
+            return
         if self.mode == "ideal":
             for mark in marks:
                 if mark[0] == "flat":
@@ -323,17 +328,38 @@ class OccupancyGrid:
                     np.copyto(self._data[mark[1]], OCCUPIED, where=mark[3])
             return
         model = self.log_odds
-        for mark in marks:
-            if mark[0] == "flat":
-                for index, step in ((mark[1], model.free_increment), (mark[2], model.occupied_increment)):
-                    values = self._flat[index] + np.float32(step)
-                    self._flat[index] = np.clip(values, model.minimum, model.maximum)
-                continue
-            view = self._data[mark[1]]
-            view += np.float32(model.free_increment) * mark[2]
-            if mark[3] is not None:
-                view += np.float32(model.occupied_increment) * mark[3]
-            np.clip(view, model.minimum, model.maximum, out=view)
+        for free, arc in map(self._flat_marks, marks):
+            self._add_log_odds(free, model.free_increment)
+            self._add_log_odds(arc, model.occupied_increment)
+
+    def _add_log_odds(self, index: np.ndarray, increment: float, share: np.ndarray | None = None) -> None:
+        """Add `increment` (times each cell's `share`, when given) to the log-odds of the cells at
+        flat `index`, clamped to the model's [minimum, maximum]: the one store of the log-odds and
+        evidence modes. A whole increment is added in float32, a share in float64."""
+        if not index.size:
+            return
+        model = self.log_odds
+        if share is None:
+            values = self._flat[index] + np.float32(increment)
+        else:
+            values = self._flat[index].astype(float) + increment * share
+        self._flat[index] = np.clip(values, model.minimum, model.maximum).astype(np.float32)
+
+    def _apply_consistent(self, marks) -> None:
+        """The consistent ideal sensor: eq. 20's marks, except that an echo's arc occupies only the
+        cells of it that the map did not hold FREE before this update (another beam saw through
+        them: they did not return the echo); an arc held FREE everywhere is occupied whole, as
+        in eq. 20 (the map was wrong there). The beams of one update are simultaneous, as in ideal
+        mode: the FREE marks go first, then the occupied cells of every arc."""
+        cells = [self._flat_marks(mark) for mark in marks]
+        sources = []
+        for _, arc in cells:
+            seen_through = self._flat[arc] == FREE
+            sources.append(arc if seen_through.all() else arc[~seen_through])
+        for free, _ in cells:
+            self._flat[free] = FREE
+        for arc in sources:
+            self._flat[arc] = OCCUPIED
 
     def _flat_marks(self, mark) -> tuple[np.ndarray, np.ndarray]:
         """A mark's (FREE, OCCUPIED) cells as flat indices, whichever path made it."""
@@ -352,24 +378,19 @@ class OccupancyGrid:
         model = self.log_odds
         cells = [self._flat_marks(mark) for mark in marks]
         for free, _ in cells:
-            if free.size:
-                self._flat[free] = np.clip(self._flat[free] + np.float32(model.free_increment),
-                                           model.minimum, model.maximum)
+            self._add_log_odds(free, model.free_increment)
         for (_, arc), (px, pz, angle, half_width) in zip(cells, geometry):
             if not arc.size:
                 continue
             arc = np.unique(arc)
-            values = self._flat[arc].astype(float)
-            likelihood = 1.0 / (1.0 + np.exp(-values))       # p_i: the cell's occupancy now
+            likelihood = 1.0 / (1.0 + np.exp(-self._flat[arc].astype(float)))  # p_i: occupancy now
             if model.beam_sigma_fraction is not None:         # g_i: the beam pattern
                 rows, cols = np.divmod(arc, self.n)
                 dx = self._x0 + (cols + 0.5) * self.cell - px
                 dz = self._z0 + (rows + 0.5) * self.cell - pz
                 off = np.angle(np.exp(1j * (np.arctan2(dx, dz) - angle)))  # off-axis angle, wrapped
                 likelihood *= np.exp(-0.5 * (off / (model.beam_sigma_fraction * half_width)) ** 2)
-            share = likelihood / likelihood.max()
-            self._flat[arc] = np.clip(values + model.occupied_increment * share, model.minimum,
-                                      model.maximum).astype(np.float32)
+            self._add_log_odds(arc, model.occupied_increment, likelihood / likelihood.max())
 
     def update_reading(self, position: tuple[float, float], reading, sonar) -> None:
         """Fold a `SonarReading` of a single vehicle at `position` from the `SonarArray` `sonar`."""
@@ -629,7 +650,7 @@ class OccupancyGrid:
 
     def window_search(self, origin_xz: tuple[float, float], size: int = 50, x_direction: int = 1,
                       z_direction: int = -1, clearance_cells: int | None = None,
-                      connected: bool = True) -> WindowSearchResult:
+                      connected: bool = True, columns: int | None = None) -> WindowSearchResult:
         """Search a size × size-cell window for the highest obstacle and free space over it (Fig. 6).
 
         The window's corner cell is the cell holding `origin_xz` (the pilot's reference point); the
@@ -645,19 +666,23 @@ class OccupancyGrid:
         in the top row, or a check that leaves the grid, has no free space over it. With
         `connected`, an OCCUPIED cell nearest the origin farther than size/2 cells is not "near" it:
         the window then reports nothing (`found` False, no free space), as an empty window does.
+        `columns` narrows the window to that many cells in x (default `size`): 1 searches the
+        origin's own column only.
         """
-        if size < 1 or x_direction not in (-1, 1) or z_direction not in (-1, 1):
-            raise ValueError("size must be >= 1 and x_direction, z_direction must be +1 or -1")
+        width = size if columns is None else int(columns)
+        if size < 1 or not 1 <= width <= size or x_direction not in (-1, 1) or z_direction not in (-1, 1):
+            raise ValueError("size must be >= 1, columns within [1, size], and x_direction, z_direction "
+                             "must be +1 or -1")
         row_o, col_o = (int(v) for v in self.cell_of(*origin_xz))
         r_lo = row_o if z_direction > 0 else row_o - size + 1
-        c_lo = col_o if x_direction > 0 else col_o - size + 1
-        window = np.full((size, size), UNKNOWN, dtype=np.int8)  # off-grid cells stay UNKNOWN
+        c_lo = col_o if x_direction > 0 else col_o - width + 1
+        window = np.full((size, width), UNKNOWN, dtype=np.int8)  # off-grid cells stay UNKNOWN
         gr0, gr1 = max(0, r_lo), min(self.n, r_lo + size)
-        gc0, gc1 = max(0, c_lo), min(self.n, c_lo + size)
+        gc0, gc1 = max(0, c_lo), min(self.n, c_lo + width)
         if gr0 < gr1 and gc0 < gc1:
             values = self._data[gr0:gr1, gc0:gc1]
             window[gr0 - r_lo:gr1 - r_lo, gc0 - c_lo:gc1 - c_lo] = (
-                values if self.mode == "ideal" else self._threshold(values))
+                values if self._discrete else self._threshold(values))
         tally = np.bincount(window.reshape(-1), minlength=3)
         counts = dict(n_unknown=int(tally[UNKNOWN]), n_free=int(tally[FREE]),
                       n_occupied=int(tally[OCCUPIED]))
@@ -699,10 +724,10 @@ class OccupancyGrid:
             inside = max(0, lo)
             if 0 <= col < self.n and inside < row:
                 part = self._data[inside:row, col]
-                column[height - (row - inside):] = part if self.mode == "ideal" else self._threshold(part)
+                column[height - (row - inside):] = part if self._discrete else self._threshold(part)
         else:
             part = self._data[lo:row, col]
-            column = part if self.mode == "ideal" else self._threshold(part)
+            column = part if self._discrete else self._threshold(part)
         upward = column[::-1]  # nearest cell first
         not_free = np.nonzero(upward != FREE)[0]
         run = int(not_free[0]) if not_free.size else height

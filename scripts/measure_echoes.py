@@ -6,9 +6,10 @@
 
 Groups: `coop` / `pursuit` — sim-steep-cooperative / sim-steep-pursuit over the 18 vehicle
 profiles `corpus:vehicle/*-[12]`, whole courses; `tank7` / `tank8` — tank tests 7 and 8 on the
-bundled tank. Prints, per group, the runs, collisions, runs with time at the surface (and the
-seconds), the altitude p50 / p95 against z0 (the share of runs with p50 within ±25 % of z0 and p95
-below 2·z0), and for the tank the runs whose path enters the valley (scripts/make_experiments.py's
+bundled tank (and `tank4` … `tank6` likewise); `steep` — sim-steep-cooperative on its bundled
+terrain (its own duration, the corpus seeds). Prints, per group, the runs, collisions, runs with
+time at the surface (and the seconds), the altitude p50 / p95 against z0 (the share of runs with p50
+within ±25 % of z0 and p95 below 2·z0), the minimum clearance and the pitch reversals, and for the tank the runs whose path enters the valley (scripts/make_experiments.py's
 `valley_entry_depth`: deeper than floor − z0 over it); `tank6-corpus` / `tank7-corpus` — tests 6
 and 7 over the 12 tank courses of the corpus, whole courses.
 """
@@ -30,6 +31,10 @@ PROFILES = "corpus:vehicle/*-[12]"
 GROUPS = {
     "coop": ("sim-steep-cooperative", PROFILES),
     "pursuit": ("sim-steep-pursuit", PROFILES),
+    "steep": ("sim-steep-cooperative", None),
+    "tank4": ("tank-test4", None),
+    "tank5": ("tank-test5", None),
+    "tank6": ("tank-test6", None),
     "tank7": ("tank-test7", None),
     "tank8": ("tank-test8", None),
     "tank6-corpus": ("tank-test6", "corpus:tank"),
@@ -42,7 +47,8 @@ def _seeds(text: str) -> list[int]:
     return list(range(int(lo), int(hi or lo) + 1))
 
 
-def jobs(groups: list[str], seeds: list[int], tank_seeds: list[int], mode: str | None) -> list[tuple]:
+def jobs(groups: list[str], seeds: list[int], tank_seeds: list[int], mode: str | None,
+         settings: dict[str, str] | None = None) -> list[tuple]:
     from aop import sweep
     from aop.scenario import load
 
@@ -55,9 +61,11 @@ def jobs(groups: list[str], seeds: list[int], tank_seeds: list[int], mode: str |
             overrides["duration_s"] = "course"
         if mode is not None:
             overrides["mapper.mode"] = mode
+        overrides.update(settings or {})
         if overrides:
             scenario = scenario.with_overrides(overrides)
-        plan = sweep.plan(scenario, seeds=seeds if terrains else tank_seeds,
+        tank = name.startswith("tank-")
+        plan = sweep.plan(scenario, seeds=tank_seeds if tank and terrains is None else seeds,
                           terrains=None if terrains is None else [terrains])
         out.extend((group, spec) for spec in plan)
     return out
@@ -96,8 +104,8 @@ def _read(path: str) -> list[dict[str, Any]]:
 
 def report(rows: list[dict[str, Any]]) -> None:
     print("| group | runs | collided | surfaced (runs / s) | p50 median | p95 median | p50 within ±25 % z0 "
-          "| p95 < 2 z0 | enters valley |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| p95 < 2 z0 | min clearance min / median | pitch reversals min–max | enters valley |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for group in GROUPS:
         g = [r for r in rows if r["group"] == group]
         if not g:
@@ -107,9 +115,12 @@ def report(rows: list[dict[str, Any]]) -> None:
         within = sum(abs(r["p50"] - r["z0"]) <= 0.25 * r["z0"] for r in g)
         below = sum(r["p95"] < 2 * r["z0"] for r in g)
         valley = [r["enters_valley"] for r in g if r["enters_valley"] is not None]
+        clear = [r["min_clearance_m"] for r in g]
         print(f"| {group} | {n} | {sum(r['collided'] for r in g)} | {len(surf)} / "
               f"{sum(r['surface_time_s'] for r in g):.1f} | {statistics.median(r['p50'] for r in g):.2f} | "
               f"{statistics.median(r['p95'] for r in g):.2f} | {within}/{n} | {below}/{n} | "
+              f"{min(clear):.2f} / {statistics.median(clear):.2f} | "
+              f"{min(r['reversals'] for r in g):.0f}–{max(r['reversals'] for r in g):.0f} | "
               f"{f'{sum(valley)}/{len(valley)}' if valley else '-'} |")
 
 
@@ -119,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", default="0-2", help="seeds of the corpus groups (A-B)")
     parser.add_argument("--tank-seeds", default="0-19", help="seeds of the tank groups (A-B)")
     parser.add_argument("--mode", default=None, help="override [mapper] mode (ideal, logodds, evidence)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a scenario key for every run (repeatable), e.g. agents.mapper.program=PATH")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--csv", default=None, help="also write the rows to this CSV")
     parser.add_argument("--report", default=None, metavar="CSV", help="only print the table of a CSV written before")
@@ -131,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"error: unknown group(s) {', '.join(unknown)}", file=sys.stderr)
         return 2
-    plan = jobs(groups, _seeds(args.seeds), _seeds(args.tank_seeds), args.mode)
+    settings = dict(item.partition("=")[::2] for item in args.set)
+    plan = jobs(groups, _seeds(args.seeds), _seeds(args.tank_seeds), args.mode, settings)
     rows = []
     out = open(args.csv, "w", newline="") if args.csv else None
     writer = None

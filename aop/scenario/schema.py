@@ -41,7 +41,7 @@ obstacle polygons. Every other name is a kind of the registry (plants.terrain_ki
 TerrainGenerator = Literal[tuple(sorted({*CLASSIC_GENERATORS, *terrain_kinds.names()}))]  # type: ignore[valid-type]
 SonarConfig = Literal["sim", "tank1", "tank2", "tank3"]
 GuidanceMode = Literal["tf1", "pursuit", "cooperative"]
-MapperMode = Literal["ideal", "logodds", "evidence"]
+MapperMode = Literal["ideal", "consistent", "logodds", "evidence"]
 CeilingKind = Literal["surface", "solid"]
 
 COURSE = "course"
@@ -338,7 +338,7 @@ class MapperSection:
                         gt=0, le=10_000)
     cell_m: float = option(0.1, doc="Cell side", unit="m", gt=0, le=MAX_DEPTH_M)
     window_cells: int = option(50, doc="Search window side in cells", gt=0)
-    mode: MapperMode = option("ideal", doc="Sensor model: ideal (eq. 20), logodds or evidence", what="mapper mode")
+    mode: MapperMode = option("ideal", doc="Sensor model: ideal (eq. 20), consistent, logodds or evidence", what="mapper mode")
     params: Mapping[str, Param] = _params("Further grid parameters (log-odds increments, ...)")
 
     @classmethod
