@@ -342,12 +342,12 @@ def _track_mapper(ctx, env: PilotEnvironment) -> None:
 
 
 def _beam_command(ctx, env: PilotEnvironment) -> float:
-    """Test 7: in survey the forward beam looks over the reference obstacle
-    (guidance.survey_beam_deg); otherwise nominal."""
+    """Test 7: where pilot.aop believes `beam.over.reference` the forward beam looks over the
+    reference obstacle (guidance.survey_beam_deg); otherwise nominal."""
     laws, percept = env.laws, env.percept
     nominal = laws.layout.nominal_deg[laws.layout.forward]
     reference = _ref(ctx, "reference")
-    if env.state != "q1" or reference is None:
+    if ctx.belief("beam.over.reference") is not True or reference is None:   # pilot.aop decides
         return nominal
     free = env.answer.free_above_m if env.answer is not None else 0.0
     return survey_beam_deg(percept, reference, laws.params.z0, env.beam_limits_deg, free)

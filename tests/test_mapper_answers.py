@@ -68,3 +68,36 @@ def test_an_empty_window_is_reported_unknown_not_occupied(tank7_events):
             if e["fact"] == "window.space" and spaces.get("window.obstacle") == "none":
                 empty.append(e["value"])
     assert empty and set(empty) <= {"unknown", "free"}
+
+
+@pytest.fixture(scope="module")
+def tank7_seed6_events(tmp_path_factory):
+    """Tank test 7 at seed 6, 40 s, the shipped programs: after the survey's free-space report the
+    beam, turning back, puts an arc over the top, and the mapper's answer moves to it."""
+    path = tmp_path_factory.mktemp("t7s6") / "t.jsonl"
+    run_scenario(load("tank-test7").with_overrides({"seed": 6, "duration_s": 40.0}), trace_path=path)
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def _forward_beam_deg(events, after: float, before: float) -> list[float]:
+    """The steered beam's angle (deg) of each ping the mapper folded in between the two times."""
+    return [e["value"]["mount_deg"][1] for e in events if e["kind"] == "belief" and e["agent"] == "mapper"
+            and e["fact"] == "data" and after < e["t"] < before]
+
+
+def test_attention_steers_the_beam_while_the_map_reports_no_free_space_over_its_obstacle(tank7_seed6_events):
+    events = tank7_seed6_events
+    samples = [e for e in events if e["kind"] == "pilot"]
+    attention = [e for e in samples if e["state"] == "q2"]
+    assert attention, "the survey ends in attention"
+    # the samples of attention whose answer found an obstacle without free space over it
+    blocked = [e for e in attention if e["mapper_free"] is False and e["target"] is not None]
+    assert blocked, "an answer in attention reports no free space over its obstacle"
+    first = blocked[0]["t"]
+    # the beam looks over it again (it had turned back toward 90 degrees after the survey) ...
+    assert max(_forward_beam_deg(events, first, first + 2.0)) > 95.0
+    # ... until the map reports free space over it; then the beam returns and attention follows the bed
+    freed = next(e for e in attention if e["t"] > first and e["mapper_free"] is True)
+    assert freed["t"] - first < 5.0
+    later = _forward_beam_deg(events, freed["t"] + 3.0, 40.0)
+    assert later and max(abs(a - 90.0) for a in later) < 1.0
