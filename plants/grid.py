@@ -20,6 +20,11 @@ cell/2^21 per axis, the beam turns by at most 2^-31 rad). A geometry met a secon
 template of its sector's cells sorted by radius, so a range m selects FREE cells as a prefix and
 OCCUPIED ones as the next slice; a first sighting uses the row-run path (`_sector_marks`).
 
+"consistent" mode is the ideal sensor with one change: an echo's arc occupies only those of its cells
+the map did not hold FREE before the ping — a cell another beam saw through did not return the echo
+(the first return of a wide beam says that *some* cell of the arc is occupied); an arc held FREE
+everywhere is occupied whole, as in eq. 20. FREE marks are eq. 20's.
+
 "logodds" mode keeps a log-odds value per cell instead and adds Elfes-style increments (see
 `LogOddsModel`), clamped, and reports states by thresholds.
 

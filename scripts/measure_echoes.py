@@ -48,13 +48,14 @@ def _seeds(text: str) -> list[int]:
 
 
 def jobs(groups: list[str], seeds: list[int], tank_seeds: list[int], mode: str | None,
-         settings: dict[str, str] | None = None) -> list[tuple]:
+         settings: dict[str, str] | None = None, terrain: str | None = None) -> list[tuple]:
     from aop import sweep
     from aop.scenario import load
 
     out = []
     for group in groups:
         name, terrains = GROUPS[group]
+        terrains = terrain or terrains
         scenario = load(name)
         overrides: dict[str, Any] = {}
         if terrains is not None:
@@ -132,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mode", default=None, help="override [mapper] mode (ideal, logodds, evidence)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a scenario key for every run (repeatable), e.g. agents.mapper.program=PATH")
+    parser.add_argument("--terrain", default=None, metavar="SPEC",
+                        help="fly every group over these terrains instead (e.g. 'corpus:tank/*-1'), whole courses")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--csv", default=None, help="also write the rows to this CSV")
     parser.add_argument("--report", default=None, metavar="CSV", help="only print the table of a CSV written before")
@@ -145,7 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: unknown group(s) {', '.join(unknown)}", file=sys.stderr)
         return 2
     settings = dict(item.partition("=")[::2] for item in args.set)
-    plan = jobs(groups, _seeds(args.seeds), _seeds(args.tank_seeds), args.mode, settings)
+    plan = jobs(groups, _seeds(args.seeds), _seeds(args.tank_seeds), args.mode, settings,
+                args.terrain)
     rows = []
     out = open(args.csv, "w", newline="") if args.csv else None
     writer = None
