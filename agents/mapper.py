@@ -11,7 +11,7 @@
   pilot's margin z0: "enough free space"); believes `highest.obstacle` (the whole
   `WindowSearchResult`), `window.obstacle` and `window.space`, from which mapper.aop derives
   `clearance`;
-- `search.under(x, z, height)`: the same search in the window extending down from the point, and
+- `search.under(x, z, height)`: the same search down the point's own column, and
   `check.space.at(x, z, height)`: the free space at the point itself — what mapper.aop does with
   a point the map no longer supports (no occupied cell near it in its window).
 
