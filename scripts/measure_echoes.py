@@ -9,9 +9,12 @@ profiles `corpus:vehicle/*-[12]`, whole courses; `tank7` / `tank8` — tank test
 bundled tank (and `tank4` … `tank6` likewise); `steep` — sim-steep-cooperative on its bundled
 terrain (its own duration, the corpus seeds). Prints, per group, the runs, collisions, runs with
 time at the surface (and the seconds), the altitude p50 / p95 against z0 (the share of runs with p50
-within ±25 % of z0 and p95 below 2·z0), the minimum clearance and the pitch reversals, and for the tank the runs whose path enters the valley (scripts/make_experiments.py's
+within ±25 % of z0 and p95 below 2·z0), the minimum clearance and the pitch reversals, and for the
+bundled tank the runs whose path enters the valley (scripts/make_experiments.py's
 `valley_entry_depth`: deeper than floor − z0 over it); `tank6-corpus` / `tank7-corpus` — tests 6
-and 7 over the 12 tank courses of the corpus, whole courses.
+and 7 over the 12 tank courses of the corpus, whole courses. `--terrain SPEC` flies every group
+over other terrains instead (whole courses, the corpus seeds), `--mode` and `--set` change the
+scenario of every run.
 """
 
 from __future__ import annotations
