@@ -150,7 +150,19 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"error: unknown group(s) {', '.join(unknown)}", file=sys.stderr)
         return 2
-    settings = dict(item.partition("=")[::2] for item in args.set)
+    from aop.sweep.plan import SweepError, parse_setting
+
+    settings = {}
+    for text in args.set:            # read as `aop run --set` reads them: one typed value each
+        try:
+            key, values = parse_setting(text)
+        except SweepError as error:
+            print("\n".join(error.problems), file=sys.stderr)
+            return 2
+        if len(values) != 1:
+            print(f"error: --set {key}: one value, got {len(values)}", file=sys.stderr)
+            return 2
+        settings[key] = values[0]
     plan = jobs(groups, _seeds(args.seeds), _seeds(args.tank_seeds), args.mode, settings,
                 args.terrain)
     rows = []
