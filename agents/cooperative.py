@@ -140,6 +140,11 @@ class CooperativePilot(PilotLaws):
                 point = (answer.x, answer.z) if answer is not None and answer.found else self.reference
                 if symbol == CLEAR:
                     self.reference = point
+                if (symbol == FAR_OBSTACLE and forward is not None
+                        and self.los(percept, forward)[0] > self.los(percept, self.reference)[0]
+                        and not (answer is not None and answer.found
+                                 and self.los(percept, point)[0] >= self.los(percept, forward)[0])):
+                    self.reference = point = forward     # a face rising above the LOS target
                 if not percepts.mapper_free:
                     angle, target = self._max_with_los(percept, tf, point)
         else:  # collision avoidance

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -438,6 +439,23 @@ def minimum_stable_preview(low: float = 0.05, high: float = 500.0, tolerance: fl
     return float(stable)
 
 
+@lru_cache(maxsize=16)
+def flight_path_gain(speed: float = 1.0, gains: AutopilotGains | None = None) -> float:
+    """γ/θref in steady state of the linear eq. 19 autopilot + vehicle (the stand-in at `speed`
+    m/s): the flight-path angle γ = θ − w/U the vehicle holds per radian of a held pitch command.
+
+    It is below 1 twice over: the autopilot's static pitch gain (θ/θref ≈ 0.88 at 1 m/s) and the
+    angle of attack a climb needs (w/U). A LOS command taken as a pitch (γ_LOS as θref) therefore
+    flies a line ≈ 0.76 as steep as the line of sight; dividing by this gain flies the line itself.
+    """
+    from aop.plants.autopilot import closed_loop
+
+    vehicle = VehicleParams(surge_speed=float(speed))
+    a_cl, b_cl = closed_loop(vehicle, (gains or AutopilotGains()).for_vehicle(vehicle))
+    w, _, theta, _ = np.linalg.solve(np.eye(4) - a_cl, b_cl)
+    return float(theta - w / vehicle.surge_speed)
+
+
 def literal_eq6_pitch_loop_gain(vehicle: VehicleParams | None = None,
                                 gains: AutopilotGains | None = None) -> float:
     """The steady pitch loop gain if θ were added twice (eq. 6 literally inside eq. 3): θref = 2θ + …,
@@ -537,6 +555,9 @@ class PilotLaws:
         if not speed > 0:
             raise ValueError("the forward speed must be positive")
         self.params, self.layout, self.law, self.platform, self.speed = params, layout, law, platform, speed
+        # The LOS of §4.3 is a line to fly: the vehicle's pitch command is the LOS angle over the
+        # steady flight-path gain (`flight_path_gain`); the carriage commands its path directly.
+        self.path_gain = flight_path_gain(speed) if platform == "vehicle" else 1.0
 
     def fan(self, percept: Percept) -> Fan:
         """The law's fan (down, middle…, forward) at the nominal angles, edge-corrected (GuidanceParams)."""
@@ -567,8 +588,21 @@ class PilotLaws:
     def los(self, percept: Percept, point: tuple[float, float]) -> tuple[float, tuple[float, float]]:
         """(bounded LOS command, LOS target) toward `point` less the margin z0 (eq. 9, §4.3)."""
         target = los_target(point[0], point[1], self.params.z0)
-        angle = self.params.trim_pitch + los_pitch(percept.x, percept.z, *target)
+        rise = percept.z - target[1]                  # > 0: the target is above the vehicle
+        if rise >= 0.0:
+            path = los_pitch(percept.x, percept.z, *target)
+        else:
+            # §4.3's LOS "turns up" the vehicle. Toward a target below it, eq. 9's line would hold
+            # the vehicle over the bed all the way down to the target; the vehicle already has z0
+            # over the obstacle there, so the term holds only the target's level (as eq. 4 holds
+            # z0, with the preview λ): the same angle as the line at the level, 0, so continuous.
+            path = math.atan2(rise, self.params.preview)
+        angle = self.params.trim_pitch + path / self.path_gain
         return self.bound(angle), target
+
+    def climb_limit(self) -> float:
+        """The steepest steady flight-path angle (rad): the pitch limit times the flight-path gain."""
+        return (self.params.pitch_limit - self.params.trim_pitch) * self.path_gain
 
     def bound(self, angle: float) -> float:
         """The command within ±pitch_limit."""
