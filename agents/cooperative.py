@@ -85,19 +85,24 @@ class CooperativePilot(PilotLaws):
     """§4.3's cooperative guidance: the Fig. 7 automaton, the laws and the mapper (module doc).
 
     `ask_mapper(origin)` is the window search from `origin` (x, z); `steerable` says whether the
-    forward beam is on a motor (test 7), `beam_limits_deg` its travel. `state` and `reference`
+    forward beam is on a motor (test 7), `beam_limits_deg` its travel; `period_s` the guidance
+    sampling interval (§7: 0.4 s), for the rise limit (`PilotLaws.rise_limit`). `state` and `reference`
     are inspectable between samples.
     """
 
     def __init__(self, params: GuidanceParams, layout: BeamLayout, ask_mapper: AskMapper,
                  law: TerrainLaw = "pursuit", platform: Platform = "vehicle", speed: float = 1.0,
-                 steerable: bool = False, beam_limits_deg: tuple[float, float] = (90.0, 160.0)) -> None:
+                 steerable: bool = False, beam_limits_deg: tuple[float, float] = (90.0, 160.0),
+                 period_s: float = 0.4) -> None:
         super().__init__(params, layout, law, platform, speed)
         self.ask_mapper = ask_mapper
         self.steerable = steerable
         self.beam_limits_deg = beam_limits_deg
         self.state = TERRAIN_FOLLOWING
         self.reference: tuple[float, float] | None = None
+        self.free_seen = False      # the map showed free space over the reference (survey, attention)
+        self.climb_begun = False    # the reference's LOS target rose beyond the rise limit
+        self._rise_limit = self.rise_limit(period_s)
 
     def step(self, percept: Percept) -> PilotOutput:
         """One guidance sample: consult the mapper as the state requires, derive the input symbol,
@@ -118,6 +123,8 @@ class CooperativePilot(PilotLaws):
                                 math.hypot(self.reference[0] - percept.x, self.reference[1] - percept.z)),
             passed_reference=self.reference is not None and percept.x > self.reference[0])
         symbol = input_symbol(state, percepts, self.params.survey_range, self.params.collision_range)
+        due = (self.reference is not None
+               and percept.z - (self.reference[1] - self.params.z0) > self._rise_limit)
         angle, target = tf, None
 
         if state == TERRAIN_FOLLOWING:
@@ -131,8 +138,13 @@ class CooperativePilot(PilotLaws):
                 self.reference = forward
                 angle, target = self.los(percept, forward)
         elif state in (SURVEY, ATTENTION):
+            if due:
+                self.climb_begun = True
             if symbol == NEAR_OBSTACLE and forward is not None:
-                self.reference = self._steeper(percept, forward)
+                steeper = self._steeper(percept, forward)
+                if steeper != self.reference:
+                    self.free_seen = False
+                self.reference = steeper
                 angle, target = self._max_with_los(percept, tf, self.reference)
             elif symbol == PASSED_REFERENCE:
                 self.reference = None
@@ -141,22 +153,28 @@ class CooperativePilot(PilotLaws):
                 if symbol == CLEAR:
                     self.reference = point
                 if (symbol == FAR_OBSTACLE and forward is not None
-                        and self.los(percept, forward)[0] > self.los(percept, self.reference)[0]
+                        and self.los_angle(percept, forward) > self.los_angle(percept, self.reference)
                         and not (answer is not None and answer.found
-                                 and self.los(percept, point)[0] >= self.los(percept, forward)[0])):
+                                 and self.los_angle(percept, point) >= self.los_angle(percept, forward))):
                     self.reference = point = forward     # a face rising above the LOS target
-                if not percepts.mapper_free:
+                    self.free_seen = False
+                if percepts.mapper_free:
+                    self.free_seen = True
+                if self.climb_begun or not (percepts.mapper_free or self.free_seen):
                     angle, target = self._max_with_los(percept, tf, point)
         else:  # collision avoidance
             if symbol == PASSED_REFERENCE:
                 self.reference = None
             else:
-                if answer is not None and answer.found:
+                if answer is not None and answer.found and (
+                        self.los_angle(percept, (answer.x, answer.z)) > self.los_angle(percept, self.reference)):
                     self.reference = (answer.x, answer.z)
                 if forward is not None and fan.forward < self.params.survey_range:
                     self.reference = self._steeper(percept, forward)
                 angle, target = self._max_with_los(percept, tf, self.reference)
 
+        if self.reference is None:
+            self.free_seen = self.climb_begun = False
         self.state = FIG7.step(state, symbol)
         return PilotOutput(state, self.state, symbol, angle, self.speed_for(angle), law, target, asked,
                            answer, self.reference, self._beam_command(percept, answer))
@@ -171,7 +189,7 @@ class CooperativePilot(PilotLaws):
         """The reference, replaced by the forward obstacle when its LOS is steeper (§4.3, q3)."""
         if self.reference is None:
             return forward
-        if self.los(percept, forward)[0] > self.los(percept, self.reference)[0]:
+        if self.los_angle(percept, forward) > self.los_angle(percept, self.reference):
             return forward
         return self.reference
 

@@ -600,9 +600,25 @@ class PilotLaws:
         angle = self.params.trim_pitch + path / self.path_gain
         return self.bound(angle), target
 
+    def los_angle(self, percept: Percept, point: tuple[float, float]) -> float:
+        """The unbounded angle of eq. 9's line to z0 above `point` (rad, climb positive): what "the
+        LOS is steeper" compares (two bounded commands at the pitch limit would compare equal)."""
+        return los_pitch(percept.x, percept.z, *los_target(point[0], point[1], self.params.z0))
+
     def climb_limit(self) -> float:
-        """The steepest steady flight-path angle (rad): the pitch limit times the flight-path gain."""
+        """The steepest steady flight-path angle (rad): the pitch limit times the flight-path gain
+        (the carriage: its path-angle bound atan(v_max / U))."""
         return (self.params.pitch_limit - self.params.trim_pitch) * self.path_gain
+
+    def rise_limit(self, period_s: float) -> float:
+        """How far above the vehicle (m) a LOS target may lie and still be reached by a climb begun
+        at the collision limit (inputs 3 and 5): the steepest climb (`climb_limit`) over that
+        distance, less the run spent ramping the command up to it (`max_pitch_step` per guidance
+        sample of `period_s`, flown at half the climb on average; the carriage has no ramp)."""
+        p = self.params
+        steps = 0 if math.isinf(p.max_pitch_step) else math.ceil((p.pitch_limit - p.trim_pitch) / p.max_pitch_step)
+        ramp_run = steps * period_s * self.speed
+        return max(0.0, p.collision_range - ramp_run / 2.0) * math.tan(self.climb_limit())
 
     def bound(self, angle: float) -> float:
         """The command within ±pitch_limit."""
@@ -615,10 +631,18 @@ class PilotLaws:
         return carriage_speed(angle, self.speed, self.params.max_speed)
 
     def forward_point(self, percept: Percept) -> tuple[float, float] | None:
-        """World (x, z) of the forward echo, or None when the forward beam has none."""
+        """World (x, z) of the forward echo, or None when the forward beam has none.
+
+        Placed on the beam's edge nearest the vertical (a − σφ), as eq. 2's intermediate echoes
+        are (`effective_angles`): the first return over a bed rising ahead more gently than
+        90° − σφ comes from that edge, and on the axis the point would stand r·tan σφ above the
+        bed (3.9 m at 45 m) — a reference above the real top. A face steeper than that returns
+        first on the axis; its point then lies r·sin σφ low, which the survey corrects as the
+        beam climbs the face (pilot.aop, reference.in.survey)."""
         i = self.layout.forward
         if not bool(np.asarray(percept.echo)[i]):
             return None
-        a = math.radians(float(np.asarray(percept.angles_deg)[i])) + percept.theta
+        mount = math.radians(float(np.asarray(percept.angles_deg)[i]))
+        a = max(mount - self.params.beam_half_width, 0.0) + percept.theta
         r = float(np.asarray(percept.ranges)[i])
         return percept.x + r * math.sin(a), percept.z + r * math.cos(a)

@@ -112,6 +112,7 @@ class PilotEnvironment:
     commands_at_tick: int = 0
     heartbeat_due: bool = False
     samples_log: list[dict] = field(default_factory=list)
+    first_sample_at: float = math.nan
     # the mapper's health as the pilot's beliefs say it, for degraded_s
     mapper_available: bool = True
     unavailable_since: float = math.nan
@@ -156,6 +157,11 @@ def perceive(ctx) -> bool:
         ctx.believe("collision.limit", float(p.collision_range))
         ctx.believe("margin", float(p.z0))
         ctx.believe("stale.limit", float(env.stale_s))
+        env.first_sample_at = ctx.now
+    elif env.samples == 1:
+        # how high above the vehicle a LOS target may lie and still be reached from the collision
+        # limit (guidance.PilotLaws.rise_limit), with the guidance sample interval as flown
+        ctx.believe("rise.limit", float(laws.rise_limit(ctx.now - env.first_sample_at)))
     percept = Percept(data.x, data.z, data.theta, data.z_rate, np.asarray(data.ranges),
                       np.asarray(data.echo), np.asarray(data.mount_deg))
     env.percept = percept
@@ -174,7 +180,7 @@ def perceive(ctx) -> bool:
     if forward is not None:
         ctx.believe("forward.range", float(fan.forward))
         ctx.believe("forward.obstacle", _point(forward))
-        ctx.believe("forward.los", laws.los(percept, forward)[0])
+        ctx.believe("forward.los", laws.los_angle(percept, forward))
     else:
         for fact in ("forward.range", "forward.obstacle", "forward.los"):
             _drop(ctx, fact)
@@ -183,12 +189,10 @@ def perceive(ctx) -> bool:
         rx, rz = reference[1], reference[2]
         ctx.believe("reference.distance", math.hypot(rx - percept.x, rz - percept.z))
         _set(ctx, "reference.passed", bool(percept.x > rx))
-        if forward is not None:        # the LOS is compared with the forward obstacle's only
-            ctx.believe("reference.los", laws.los(percept, (rx, rz))[0])
-        else:
-            _drop(ctx, "reference.los")
+        ctx.believe("reference.rise", float(percept.z - (rz - laws.params.z0)))   # of its LOS target
+        ctx.believe("reference.los", laws.los_angle(percept, (rx, rz)))
     else:
-        for fact in ("reference.distance", "reference.passed", "reference.los"):
+        for fact in ("reference.distance", "reference.passed", "reference.los", "reference.rise"):
             _drop(ctx, fact)
     echo = np.asarray(data.echo)
     bed = [i for i in (laws.layout.down, *laws.layout.middle)]
@@ -244,7 +248,7 @@ def read_answer(ctx) -> bool:
         _set(ctx, "mapper.free", bool(answer.free_over))   # an empty window may report free space too
         if answer.found and env.percept is not None:
             ctx.believe("mapper.point", _point((answer.x, answer.z)))
-            ctx.believe("mapper.los", env.laws.los(env.percept, (answer.x, answer.z))[0])
+            ctx.believe("mapper.los", env.laws.los_angle(env.percept, (answer.x, answer.z)))
         else:
             _drop(ctx, "mapper.point")
             _drop(ctx, "mapper.los")
@@ -284,8 +288,9 @@ def _toward(ctx, env: PilotEnvironment, tf: float):
     return max(tf, los), target
 
 
-def _mapper_free(ctx) -> bool:
-    return ctx.belief("mapper.free") is True
+def _terrain_clear(ctx) -> bool:
+    """pilot.aop's B(terrain.clear): survey and attention follow the terrain."""
+    return ctx.belief("terrain.clear") is True
 
 
 def _send(ctx, env: PilotEnvironment, angle: float, maneuver: str, target=None):
@@ -367,7 +372,7 @@ def investigate_terrain(ctx):
     """q1 survey: follow the terrain if the mapper reports free space, else max(TF, LOS)."""
     env: PilotEnvironment = ctx.env
     tf = _tf(ctx, env)
-    angle, target = (tf, None) if _mapper_free(ctx) else _toward(ctx, env, tf)
+    angle, target = (tf, None) if _terrain_clear(ctx) else _toward(ctx, env, tf)
     return (yield from _send(ctx, env, angle, "investigate.terrain", target))
 
 
@@ -376,7 +381,7 @@ def careful_terrain_following(ctx):
     """q2 attention: the survey's course of action with what the map already knows."""
     env: PilotEnvironment = ctx.env
     tf = _tf(ctx, env)
-    angle, target = (tf, None) if _mapper_free(ctx) else _toward(ctx, env, tf)
+    angle, target = (tf, None) if _terrain_clear(ctx) else _toward(ctx, env, tf)
     return (yield from _send(ctx, env, angle, "careful.terrain.following", target))
 
 

@@ -106,20 +106,21 @@ def test_a_silent_downward_beam_under_a_bed_the_forward_beam_sees_makes_the_pilo
     assert not result.summary["collided"]
 
 
-def test_docs_point_at_the_lines_of_pilot_aop_that_make_each_transition():
-    """Every row of docs/guidance.md's side-by-side table cites lines of pilot.aop that hold its
-    first quoted fragment (so the table cannot drift from the program)."""
-    lines = (ROOT / "agents" / "pilot.aop").read_text(encoding="utf-8").splitlines()
+def test_docs_quote_the_rules_of_pilot_aop_that_make_each_transition():
+    """Every row of docs/guidance.md's side-by-side table quotes pilot.aop: each backquoted
+    fragment occurs in the program (its continuation lines joined), and no row cites a line number,
+    which would rot with the next edit (so the table cannot drift from the program)."""
+    program = " ".join((ROOT / "agents" / "pilot.aop").read_text(encoding="utf-8").split())
     doc = (ROOT / "docs" / "guidance.md").read_text(encoding="utf-8")
-    table = doc[doc.index("| Fig. 7 | pilot.aop (line) |"):].split("\n\n")[0].splitlines()[2:]
+    table = doc[doc.index("| Fig. 7 | pilot.aop (rule or macro) |"):].split("\n\n")[0].splitlines()[2:]
     assert len(table) >= 10
     for row in table:
         cell = row.split("|")[2]
-        fragment = re.search(r"`([^`]+)`", cell).group(1)
-        first = re.search(r"\((\d+)(?:–(\d+))?", cell[cell.index(fragment):])
-        start, end = int(first.group(1)), int(first.group(2) or first.group(1))
-        text = " ".join(l.strip() for l in lines[start - 1:end])
-        assert fragment in text, f"{fragment!r} is not at pilot.aop lines {start}-{end}"
+        fragments = re.findall(r"`([^`]+)`", cell)
+        assert fragments, row
+        for fragment in fragments:
+            assert " ".join(fragment.split()) in program, f"{fragment!r} is not in pilot.aop"
+        assert not re.search(r"\(\d+(?:[–-]\d+)?(?:, \d+)*\)", cell), f"a line number in: {cell}"
 
 
 def test_the_mapper_scrolls_when_mapper_aop_says_the_vehicle_drifted():
