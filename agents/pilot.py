@@ -369,7 +369,8 @@ def follow_terrain(ctx):
 
 @actions.primitive("investigate.terrain", instructions=1500)
 def investigate_terrain(ctx):
-    """q1 survey: follow the terrain if the mapper reports free space, else max(TF, LOS)."""
+    """q1 survey: follow the terrain while pilot.aop believes `B(terrain.clear)` (free space over
+    the reference, and the climb can wait), else max(TF, LOS)."""
     env: PilotEnvironment = ctx.env
     tf = _tf(ctx, env)
     angle, target = (tf, None) if _terrain_clear(ctx) else _toward(ctx, env, tf)

@@ -246,3 +246,96 @@ def test_the_edge_correction_removes_the_first_return_bias_on_a_flat_bed():
     axis, edge = runs[0.0], runs[math.radians(5.0)]
     assert axis["mean_altitude_m"] > 10.8 and axis["pitch_reversals"] > 60
     assert abs(edge["mean_altitude_m"] - 10.0) < 0.1 and edge["pitch_reversals"] <= 5
+
+
+# ------------------------------------------------- issue 17: the LOS flown, the climb that cannot wait
+
+def test_the_flight_path_gain_is_the_climb_the_nonlinear_vehicle_holds_under_a_held_pitch_command():
+    """flight_path_gain (the linear loop's steady γ/θref) against the nonlinear vehicle flown by the
+    eq. 19 autopilot: a held 5° command climbs at 0.757 × 5° (the depth rate over U), not at 5°."""
+    from aop.plants.autopilot import simulate_pitch_loop
+    from aop.plants.vehicle import VehicleParams
+
+    theta_ref, duration = math.radians(5.0), 60.0
+    run = simulate_pitch_loop(theta_ref, duration, VehicleParams(surge_speed=1.0))
+    late = run.time > duration - 10.0
+    climb = -np.polyfit(run.time[late], run.depth[late], 1)[0] / 1.0          # −ż / U
+    assert g.flight_path_gain(1.0) == pytest.approx(0.757, abs=0.002)
+    assert math.asin(climb) == pytest.approx(g.flight_path_gain(1.0) * theta_ref, rel=0.03)
+
+
+def _laws(platform="vehicle"):
+    if platform == "vehicle":
+        return g.PilotLaws(g.simulation(), g.BeamLayout.from_angles([0, 30, 60, 90]), "pursuit", "vehicle", 1.0)
+    return g.PilotLaws(g.tank(survey_range=13.0), g.BeamLayout.from_angles([0, 45, 90]), "tf1", "carriage", 0.2)
+
+
+def _at(x, z):
+    return g.Percept(x, z, 0.0, 0.0, np.full(4, 20.0), np.ones(4, bool), np.array([0.0, 30.0, 60.0, 90.0]))
+
+
+def test_the_vehicles_los_command_flies_the_line_and_holds_the_level_of_a_target_below():
+    laws, here = _laws(), _at(0.0, 50.0)
+    gain = g.flight_path_gain(1.0)
+    # a target (z0 above the point) 5 m above the vehicle, 40 m ahead: the line's angle over the gain
+    assert laws.los(here, (40.0, 55.0))[0] == pytest.approx(math.atan2(5.0, 40.0) / gain)
+    # 2 m below: the target's level with eq. 4's preview λ, not the line down to it
+    assert laws.los(here, (40.0, 62.0))[0] == pytest.approx(math.atan2(-2.0, 10.0) / gain)
+    # what "steeper" compares is the line itself, unbounded: two targets past the pitch limit differ
+    steep, steeper = laws.los_angle(here, (10.0, 50.0)), laws.los_angle(here, (10.0, 45.0))
+    assert laws.los(here, (10.0, 50.0))[0] == laws.los(here, (10.0, 45.0))[0] == laws.params.pitch_limit
+    assert steeper > steep
+    carriage = _laws("carriage")
+    assert carriage.los(_at(0.0, 5.0), (4.0, 5.0))[0] == pytest.approx(math.atan2(3.0, 4.0))
+
+
+def test_the_rise_limit_is_what_the_steepest_climb_rises_from_the_collision_limit():
+    vehicle, carriage = _laws(), _laws("carriage")
+    assert math.degrees(vehicle.climb_limit()) == pytest.approx(22.72, abs=0.01)
+    # 3 samples of the 10° ramp at 0.4 s and 1 m/s: 1.2 m flown at half the climb
+    assert vehicle.rise_limit(0.4) == pytest.approx((25.0 - 0.6) * math.tan(vehicle.climb_limit()))
+    assert vehicle.rise_limit(0.4) > vehicle.params.z0 > vehicle.rise_limit(4.0)
+    assert carriage.rise_limit(0.4) == pytest.approx(3.0 * 0.3 / 0.2)     # no ramp: v_max / U over 3 m
+
+
+def test_the_forward_echo_lies_on_the_beams_edge_nearest_the_vertical():
+    laws = _laws()
+    here = g.Percept(0.0, 50.0, math.radians(10.0), 0.0, np.array([10.0, 11.0, 20.0, 40.0]),
+                     np.ones(4, bool), np.array([0.0, 30.0, 60.0, 90.0]))
+    edge = math.radians(85.0 + 10.0)
+    assert laws.forward_point(here) == pytest.approx((40.0 * math.sin(edge), 50.0 + 40.0 * math.cos(edge)))
+
+
+def _survey(free_answers, point):
+    """A cooperative reference pilot seeing a forward echo 40 m ahead at every sample, its mapper
+    answering `point` free or not by `free_answers`; the outputs of each sample."""
+    from aop.agents.cooperative import CooperativePilot
+    from aop.plants.grid import WindowSearchResult
+
+    answers = iter(free_answers)
+    pilot = CooperativePilot(g.simulation(), g.BeamLayout.from_angles([0, 30, 60, 90]),
+                             lambda origin: (lambda free: WindowSearchResult(
+                                 True, *point, 0, 0, free, 5.0 if free else 0.0, 0, 0, 1))(next(answers)))
+    ranges = np.array([10.0, 10 / math.cos(math.radians(25)), 10 / math.cos(math.radians(55)), 40.0])
+    return [pilot.step(g.Percept(0.1 * k, 50.0, 0.0, 0.0, ranges, np.ones(4, bool), np.array([0.0, 30.0, 60.0, 90.0])))
+            for k in range(len(free_answers))]
+
+
+def test_attention_keeps_following_the_terrain_once_free_space_was_seen_over_the_reference():
+    """pilot.aop's B(free.space.seen): an answer that no longer reports the free space does not
+    turn the vehicle up again (the alternating answers that pumped the pitch loop)."""
+    out = _survey([True, True, False, False], (40.0, 53.0))     # LOS target 7 m above the vehicle
+    assert [o.state for o in out] == ["q0", "q1", "q2", "q2"]
+    assert all(o.los_target is None for o in out)                 # terrain following throughout
+    out = _survey([True, False, False], (40.0, 53.0))              # free only on the first query
+    assert out[1].los_target is not None                           # not seen in survey: LOS
+
+
+def test_a_climb_that_cannot_wait_for_the_collision_limit_ignores_the_free_space_report():
+    """pilot.aop's B(climb, due): a LOS target 15 m above the vehicle is more than the steepest
+    climb begun at 25 m can rise (10.2 m), so the survey climbs at once, free space or not, and
+    goes on climbing; 7 m above (the test above) it follows the terrain."""
+    out = _survey([True, True, True, True], (40.0, 45.0))
+    assert out[0].los_target is None                  # q0 → q1: the reference is set on this sample
+    assert all(o.los_target == pytest.approx((40.0, 35.0)) for o in out[1:])
+    assert all(o.angle > o.law.delta for o in out[1:])

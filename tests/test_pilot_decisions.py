@@ -139,3 +139,20 @@ def test_the_mapper_scrolls_when_mapper_aop_says_the_vehicle_drifted():
     assert recentres >= 1
     drifts = [e["value"] for e in events if e["kind"] == "belief" and e["fact"] == "map.drift"]
     assert max(drifts) <= 0.1 + 0.02          # one ping's travel past the limit at most
+
+
+def test_the_survey_climbs_a_face_it_cannot_pass_later():
+    """escarpment-1: a 28 m scarp at x = 150 m, first seen at 49 m at the vehicle's own level. The
+    survey follows the face up as the climbing beam sweeps it (a forward echo steeper than the
+    reference becomes the reference) and flies the LOS as a line; before, the vehicle met the top
+    at 154 s in the hull's radius (seed 1: 0.24 m of clearance, collided)."""
+    from aop.scenario import corpus
+
+    scenario = load("sim-steep-cooperative").with_overrides(
+        {"duration_s": 175.0, "terrain.csv": str(corpus.resolve("corpus:vehicle/escarpment-1"))})
+    result = run_scenario(scenario, keep_trace=True)
+    events = [e for e in result.trace.events if e["kind"] == "pilot" and e["target"] is not None]
+    assert not result.summary["collided"] and result.summary["min_clearance_m"] > 1.0
+    # the LOS target climbed with the face: from z0 over the first echo to z0 over the top (42.3 m)
+    targets = [e["target"][1] for e in events if e["t"] < 155.0]
+    assert max(targets) > 45.0 and min(targets) < 42.3 - 10.0 + 1.0
