@@ -102,7 +102,7 @@ class CooperativePilot(PilotLaws):
         self.reference: tuple[float, float] | None = None
         self.free_seen = False      # the map showed free space over the reference (survey, attention)
         self.climb_begun = False    # the reference's LOS target rose beyond the rise limit
-        self._rise_limit = self.rise_limit(period_s)
+        self._rise_limit = self.rise_limit(period_s) if platform == "vehicle" else math.inf
 
     def step(self, percept: Percept) -> PilotOutput:
         """One guidance sample: consult the mapper as the state requires, derive the input symbol,

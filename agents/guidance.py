@@ -631,18 +631,10 @@ class PilotLaws:
         return carriage_speed(angle, self.speed, self.params.max_speed)
 
     def forward_point(self, percept: Percept) -> tuple[float, float] | None:
-        """World (x, z) of the forward echo, or None when the forward beam has none.
-
-        Placed on the beam's edge nearest the vertical (a − σφ), as eq. 2's intermediate echoes
-        are (`effective_angles`): the first return over a bed rising ahead more gently than
-        90° − σφ comes from that edge, and on the axis the point would stand r·tan σφ above the
-        bed (3.9 m at 45 m) — a reference above the real top. A face steeper than that returns
-        first on the axis; its point then lies r·sin σφ low, which the survey corrects as the
-        beam climbs the face (pilot.aop, reference.in.survey)."""
+        """World (x, z) of the forward echo on the beam's axis, or None when it has none."""
         i = self.layout.forward
         if not bool(np.asarray(percept.echo)[i]):
             return None
-        mount = math.radians(float(np.asarray(percept.angles_deg)[i]))
-        a = max(mount - self.params.beam_half_width, 0.0) + percept.theta
+        a = math.radians(float(np.asarray(percept.angles_deg)[i])) + percept.theta
         r = float(np.asarray(percept.ranges)[i])
         return percept.x + r * math.sin(a), percept.z + r * math.cos(a)

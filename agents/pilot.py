@@ -158,9 +158,12 @@ def perceive(ctx) -> bool:
         ctx.believe("margin", float(p.z0))
         ctx.believe("stale.limit", float(env.stale_s))
         env.first_sample_at = ctx.now
-    elif env.samples == 1:
+    elif env.samples == 1 and laws.platform == "vehicle":
         # how high above the vehicle a LOS target may lie and still be reached from the collision
-        # limit (guidance.PilotLaws.rise_limit), with the guidance sample interval as flown
+        # limit (guidance.PilotLaws.rise_limit), with the guidance sample interval as flown. Only
+        # for the vehicle: the carriage sets its path at once, and its test 7 follows the survey's
+        # free space into the valley (Fig. 15), which the climb that cannot wait would forbid
+        # (docs/guidance.md, rule 7)
         ctx.believe("rise.limit", float(laws.rise_limit(ctx.now - env.first_sample_at)))
     percept = Percept(data.x, data.z, data.theta, data.z_rate, np.asarray(data.ranges),
                       np.asarray(data.echo), np.asarray(data.mount_deg))

@@ -298,14 +298,6 @@ def test_the_rise_limit_is_what_the_steepest_climb_rises_from_the_collision_limi
     assert carriage.rise_limit(0.4) == pytest.approx(3.0 * 0.3 / 0.2)     # no ramp: v_max / U over 3 m
 
 
-def test_the_forward_echo_lies_on_the_beams_edge_nearest_the_vertical():
-    laws = _laws()
-    here = g.Percept(0.0, 50.0, math.radians(10.0), 0.0, np.array([10.0, 11.0, 20.0, 40.0]),
-                     np.ones(4, bool), np.array([0.0, 30.0, 60.0, 90.0]))
-    edge = math.radians(85.0 + 10.0)
-    assert laws.forward_point(here) == pytest.approx((40.0 * math.sin(edge), 50.0 + 40.0 * math.cos(edge)))
-
-
 def _survey(free_answers, point):
     """A cooperative reference pilot seeing a forward echo 40 m ahead at every sample, its mapper
     answering `point` free or not by `free_answers`; the outputs of each sample."""
@@ -317,7 +309,8 @@ def _survey(free_answers, point):
                              lambda origin: (lambda free: WindowSearchResult(
                                  True, *point, 0, 0, free, 5.0 if free else 0.0, 0, 0, 1))(next(answers)))
     ranges = np.array([10.0, 10 / math.cos(math.radians(25)), 10 / math.cos(math.radians(55)), 40.0])
-    return [pilot.step(g.Percept(0.1 * k, 50.0, 0.0, 0.0, ranges, np.ones(4, bool), np.array([0.0, 30.0, 60.0, 90.0])))
+    # pitched 5° down, so that the forward echo (40 m on the axis) lies 3.5 m below the vehicle
+    return [pilot.step(g.Percept(0.1 * k, 50.0, math.radians(-5.0), 0.0, ranges, np.ones(4, bool), np.array([0.0, 30.0, 60.0, 90.0])))
             for k in range(len(free_answers))]
 
 

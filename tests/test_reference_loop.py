@@ -46,9 +46,7 @@ def test_input_1_asks_about_the_forward_obstacle_and_turns_up_when_not_free():
     pilot = CooperativePilot(g.simulation(), SIM, mapper)
     out = pilot.step(percept(40.0))
     assert out.symbol == 1 and out.asked_mapper and out.next_state == "q1"
-    # the forward echo lies on the beam's edge nearest the vertical (85°), where the first return is
-    edge = math.radians(85.0)
-    assert mapper.origins[0] == pytest.approx((40.0 * math.sin(edge), 50.0 + 40.0 * math.cos(edge)))
+    assert mapper.origins[0] == pytest.approx((40.0, 50.0))
     assert out.reference == (40.0, 45.0) and out.los_target == (40.0, 35.0)
     # the LOS is flown as a line: its angle over the vehicle's steady flight-path gain
     assert out.angle == pytest.approx(math.atan2(15.0, 40.0) / g.flight_path_gain(1.0))
@@ -69,10 +67,9 @@ def test_input_5_aims_the_los_at_the_obstacle_less_z0_and_passing_it_ends_the_ma
     pilot = CooperativePilot(g.simulation(), SIM, mapper)
     out = pilot.step(percept(20.0))
     assert out.symbol == 5 and out.next_state == "q3" and not out.asked_mapper
-    edge = math.radians(85.0)                 # the forward echo on the beam's edge nearest the vertical
-    x, z = 20.0 * math.sin(edge), 50.0 + 20.0 * math.cos(edge)
-    assert out.los_target == pytest.approx((x, z - 10.0))
-    assert out.angle == pytest.approx(math.atan2(50.0 - (z - 10.0), x) / g.flight_path_gain(1.0))
+    assert out.los_target == pytest.approx((20.0, 40.0))
+    # the line (26.6°) over the flight-path gain is beyond the pitch limit: the steepest climb
+    assert out.angle == pytest.approx(min(g.simulation().pitch_limit, math.atan2(10.0, 20.0) / g.flight_path_gain(1.0)))
     mapper.result = WindowSearchResult(False, math.nan, math.nan, -1, -1, False, 0.0, 0, 0, 0)
     out = pilot.step(percept(50.0, echo=False, x=21.0))
     assert out.symbol == 4 and out.next_state == "q0" and out.reference is None
