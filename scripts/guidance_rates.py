@@ -90,9 +90,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pursuit", type=Path, default=ROOT / "docs" / "data" / "experiments.csv")
     parser.add_argument("--seeds", default=None, help="A-B: only these seeds")
     parser.add_argument("--z0", type=float, default=10.0, help="the reference altitude (m)")
+    parser.add_argument("--scenario", default="sim-steep-cooperative",
+                        help="the cooperative rows' scenario (the sweeps may hold others)")
     args = parser.parse_args(argv)
     try:
-        cooperative = [row for path in args.sweeps for row in csv.DictReader(path.open(encoding="utf-8"))]
+        cooperative = [row for path in args.sweeps for row in csv.DictReader(path.open(encoding="utf-8"))
+                       if row["scenario"] == args.scenario]
         pursuit = {_key(r): r for r in csv.DictReader(args.pursuit.open(encoding="utf-8"))
                    if r["scenario"] == "sim-steep-pursuit"}
     except OSError as error:
