@@ -86,18 +86,26 @@ def _forward_beam_deg(events, after: float, before: float) -> list[float]:
 
 
 def test_attention_steers_the_beam_while_the_map_reports_no_free_space_over_its_obstacle(tank7_seed6_events):
+    """pilot.aop's beam rule in attention: `B(current.maneuver, careful.terrain.following) and not
+    B(mapper.free, true) and B(mapper.point) → B(beam.over.reference)`; at seed 6 it holds once the
+    survey has ended, and the beam, turned back toward 90 degrees, looks over the reference again."""
     events = tank7_seed6_events
-    samples = [e for e in events if e["kind"] == "pilot"]
-    attention = [e for e in samples if e["state"] == "q2"]
-    assert attention, "the survey ends in attention"
-    # the samples of attention whose answer found an obstacle without free space over it
-    blocked = [e for e in attention if e["mapper_free"] is False and e["target"] is not None]
-    assert blocked, "an answer in attention reports no free space over its obstacle"
-    first = blocked[0]["t"]
-    # the beam looks over it again (it had turned back toward 90 degrees after the survey) ...
+    state, steered = None, []
+    for e in events:
+        if e["kind"] == "pilot":
+            state = e["state"]
+        elif (e["kind"] == "belief" and e["agent"] == "pilot" and e["fact"] == "beam.over.reference"
+              and state == "q2"):
+            steered.append(e["t"])
+    assert steered, "in attention the rule holds at least once"
+    first = steered[0]
+    assert any(e["kind"] == "pilot" and e["t"] < first and e["state"] == "q1" for e in events)
+    # the beam looks over the reference again ...
     assert max(_forward_beam_deg(events, first, first + 2.0)) > 95.0
-    # ... until the map reports free space over it; then the beam returns and attention follows the bed
-    freed = next(e for e in attention if e["t"] > first and e["mapper_free"] is True)
-    assert freed["t"] - first < 5.0
-    later = _forward_beam_deg(events, freed["t"] + 3.0, 40.0)
+    # ... until the rule no longer holds (free space reported); then the beam returns to 90 degrees
+    released = next(e["t"] for e in events if e["kind"] == "forget" and e["agent"] == "pilot"
+                    and e["fact"] == "beam.over.reference" and e["t"] > first)
+    assert released - first < 5.0
+    later = _forward_beam_deg(events, released + 3.0, 40.0)
     assert later and max(abs(a - 90.0) for a in later) < 1.0
+

@@ -110,20 +110,21 @@ def test_a_silent_downward_beam_under_a_bed_the_forward_beam_sees_makes_the_pilo
     assert not result.summary["collided"]
 
 
-def test_docs_point_at_the_lines_of_pilot_aop_that_make_each_transition():
-    """Every row of docs/guidance.md's side-by-side table cites lines of pilot.aop that hold its
-    first quoted fragment (so the table cannot drift from the program)."""
-    lines = (ROOT / "agents" / "pilot.aop").read_text(encoding="utf-8").splitlines()
+def test_docs_quote_the_rules_of_pilot_aop_that_make_each_transition():
+    """Every row of docs/guidance.md's side-by-side table quotes pilot.aop: each backquoted
+    fragment occurs in the program (its continuation lines joined), and no row cites a line number,
+    which would rot with the next edit (so the table cannot drift from the program)."""
+    program = " ".join((ROOT / "agents" / "pilot.aop").read_text(encoding="utf-8").split())
     doc = (ROOT / "docs" / "guidance.md").read_text(encoding="utf-8")
-    table = doc[doc.index("| Fig. 7 | pilot.aop (line) |"):].split("\n\n")[0].splitlines()[2:]
+    table = doc[doc.index("| Fig. 7 | pilot.aop (rule or macro) |"):].split("\n\n")[0].splitlines()[2:]
     assert len(table) >= 10
     for row in table:
         cell = row.split("|")[2]
-        fragment = re.search(r"`([^`]+)`", cell).group(1)
-        first = re.search(r"\((\d+)(?:–(\d+))?", cell[cell.index(fragment):])
-        start, end = int(first.group(1)), int(first.group(2) or first.group(1))
-        text = " ".join(l.strip() for l in lines[start - 1:end])
-        assert fragment in text, f"{fragment!r} is not at pilot.aop lines {start}-{end}"
+        fragments = re.findall(r"`([^`]+)`", cell)
+        assert fragments, row
+        for fragment in fragments:
+            assert " ".join(fragment.split()) in program, f"{fragment!r} is not in pilot.aop"
+        assert not re.search(r"\(\d+(?:[–-]\d+)?(?:, \d+)*\)", cell), f"a line number in: {cell}"
 
 
 def test_the_mapper_scrolls_when_mapper_aop_says_the_vehicle_drifted():
@@ -142,3 +143,20 @@ def test_the_mapper_scrolls_when_mapper_aop_says_the_vehicle_drifted():
     assert recentres >= 1
     drifts = [e["value"] for e in events if e["kind"] == "belief" and e["fact"] == "map.drift"]
     assert max(drifts) <= 0.1 + 0.02          # one ping's travel past the limit at most
+
+
+def test_the_survey_climbs_a_face_it_cannot_pass_later():
+    """escarpment-1: a 28 m scarp at x = 150 m, first seen at 49 m at the vehicle's own level. The
+    survey follows the face up as the climbing beam sweeps it (a forward echo steeper than the
+    reference becomes the reference) and flies the LOS as a line; before, the vehicle met the top
+    at 154 s in the hull's radius (seed 1: 0.24 m of clearance, collided)."""
+    from aop.scenario import corpus
+
+    scenario = load("sim-steep-cooperative").with_overrides(
+        {"duration_s": 175.0, "terrain.csv": str(corpus.resolve("corpus:vehicle/escarpment-1"))})
+    result = run_scenario(scenario, keep_trace=True)
+    events = [e for e in result.trace.events if e["kind"] == "pilot" and e["target"] is not None]
+    assert not result.summary["collided"] and result.summary["min_clearance_m"] > 1.0
+    # the LOS target climbed with the face: from z0 over the first echo to z0 over the top (42.3 m)
+    targets = [e["target"][1] for e in events if e["t"] < 155.0]
+    assert max(targets) > 45.0 and min(targets) < 42.3 - 10.0 + 1.0
