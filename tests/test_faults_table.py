@@ -57,9 +57,15 @@ def test_the_committed_tables_have_every_scenario_and_fault():
 def test_every_fault_of_the_issue_is_survived_and_was_not_without_the_safety_layer():
     cells = committed_cells()
     assert not [key for key, value in cells.items() if key[1] in MUST_SURVIVE and "collided" in value]
+    # issue 18: losing the pilot, the sonar operator or their link ended in collisions at 73-91 s;
+    # without the safety layer each scenario still collides under at least one of them (with
+    # today's guidance the cooperative vehicle's last command, a climb, carries it over the steep
+    # bed when the pilot or the operator dies, but not when the pings stop reaching the pilot)
     unguarded = committed_cells(1)
-    for scenario in table.UNGUARDED_SCENARIOS:       # issue 18: collisions at 73-91 s
-        assert "collided" in unguarded[(scenario, "pilot killed")]
+    losses = ("pilot killed", "sonar op. killed", "sonar→pilot lost")
+    for scenario in table.UNGUARDED_SCENARIOS:
+        assert any("collided" in unguarded[(scenario, label)] for label in losses), scenario
+        assert not any("collided" in cells[(scenario, label)] for label in losses), scenario
 
 
 def test_a_forward_beam_dropout_is_survived_everywhere_by_emerging():
