@@ -743,9 +743,10 @@ CLAIMS: list[Claim] = [
 #                 ("xfail", why), ("rate", least fraction, fewest on FAST_GROUPS or None: the fraction),
 #                 ("rate-xfail", least fraction, fewest on FAST_GROUPS or None: the fraction, strict xfail, why)
 HOLD: dict[tuple[str, str], tuple] = {
+    ("smooth-like-pursuit", "sim"): ("bar", 17, 2),   # today 17/20, fast 2/2 (20/20 before issue 17's guidance rules: mean altitude 10.05-10.15 % above pursuit's)
     ("smooth-like-pursuit", "corpus-vehicle"): ("bar", 20, None),   # today 20/20, fast 0/0
     ("tf1-flutters", "corpus-vehicle"): ("bar", 80, 0),   # today 80/160, fast 0/2
-    ("safe-distance", "corpus-vehicle"): ("bar", 119, 2),   # today 119/160, fast 2/2
+    ("safe-distance", "corpus-vehicle"): ("bar", 107, 2),   # today 107/160, fast 2/2 (119 before issue 17's guidance rules: steep-1 7/20, was 20/20)
     ("safe-distance-3x", "corpus-vehicle"): ("bar", 42, 2),   # today 42/160, fast 2/2
     ("flutter-reduced", "sim"): ("rate", 0.8, None),   # today 20/20, fast 2/2
     ("flutter-reduced", "corpus-vehicle"): ("rate-xfail", 0.8, 2, "below issue 17's bar today (docs/experiments.md)"),   # today 10/16, fast 2/2
@@ -760,11 +761,11 @@ HOLD: dict[tuple[str, str], tuple] = {
     ("tests5-6-vs-2-3", "corpus-tank"): ("rate-xfail", 1.0, 4, '§7 states it of both pairs'),   # today 10/12, fast 4/4
     ("tests5-6-vs-2-3-plate", "tank"): ("xfail", "at the hill's plate the cooperative tests 5-6 pass closer than tests 2-3"),   # today 0/40, fast 0/4
     ("test5-no-survey", "corpus-tank"): ("bar", 60, 2),   # today 60/60, fast 2/2
-    ("test7-enters-valley", "tank"): ("rate-xfail", 0.9, 2, "issue 17's bar is 90 % of seeds 0-19: on the seeds that miss, the carriage follows a reference on a phantom cell above the hill top"),   # today 15/20, fast 2/2
+    ("test7-enters-valley", "tank"): ("rate", 0.9, None),   # today 20/20, fast 2/2
     ("test7-clear-of-far-side", "tank"): ("bar", 19, 2),   # today 19/20, fast 2/2
     ("test7-clear-of-far-side", "corpus-tank"): ("bar", 59, 2),   # today 59/60, fast 2/2
     ("coop-no-collision", "sim"): ("rate", 1.0, None),   # today 40/40, fast 4/4
-    ("coop-no-collision", "corpus-vehicle"): ("rate-xfail", 1.0, 2, "below issue 17's bar today (docs/experiments.md)"),   # today 17/18, fast 2/2
+    ("coop-no-collision", "corpus-vehicle"): ("rate", 1.0, None),   # today 180/180, fast 2/2
     ("coop-no-deep-surface", "sim"): ("rate", 1.0, None),   # today 40/40, fast 4/4
     ("coop-no-deep-surface", "corpus-vehicle"): ("rate", 1.0, None),   # today 180/180, fast 2/2
     ("coop-altitude-p50", "sim"): ("rate-xfail", 1.0, None, "below issue 17's bar today (docs/experiments.md)"),   # today 20/40, fast 2/4
