@@ -176,3 +176,14 @@ def test_a_silent_downward_beam_before_a_wall_is_survived_on_the_corpus():
     fresh = table.measure(scenario, table.FAULTS[column][1], True, profile)
     assert not fresh.collided and fresh.emerged
     assert fresh.render() == committed_corpus_cells()[(scenario, profile, label)]
+
+
+def test_the_combined_fault_on_the_escarpment_is_survived_without_the_map():
+    # the mapper dies at 10 s: without a survey the vehicle met the 28 m scarp at the collision
+    # limit and collided at 154.5 s; pilot.aop takes every forward echo within the survey limit as
+    # near while the mapper is unavailable, so it climbs over the face at once
+    scenario, profile, label = "sim-steep-cooperative", "vehicle/escarpment-1", "combined"
+    column = [name for name, _ in table.FAULTS].index(label)
+    fresh = table.measure(scenario, table.FAULTS[column][1], True, profile)
+    assert not fresh.collided
+    assert fresh.render() == committed_corpus_cells()[(scenario, profile, label)]
