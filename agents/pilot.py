@@ -227,6 +227,8 @@ def _readings(env: PilotEnvironment, data: Any) -> tuple[np.ndarray, np.ndarray,
     """The ranges, echo flags and reaches the laws see: each invalid beam's last valid reading (held
     for at most stale_s: pilot.aop finds the data lost after that), or before any valid one, no echo
     and no reach (a beam that never gave a reading tells nothing)."""
+    if not env.invalid_since:                        # every beam valid (every fault-free ping): no copies
+        return np.asarray(data.ranges), np.asarray(data.echo), np.asarray(data.max_range)
     ranges = np.array(data.ranges, dtype=float)
     echo = np.array(data.echo, dtype=bool)
     reach = np.array(data.max_range, dtype=float)
